@@ -92,6 +92,14 @@ from games.render import paint
 
 PASS = 150
 NUM_ACTIONS = 151
+# Cube decisions (cube and match games only: games/backgammon_cube.py); ROLL = "no double".
+ROLL = 151
+DOUBLE = 152
+TAKE = 153
+DROP = 154
+BEAVER = 155
+NUM_CUBE_ACTIONS = 156
+CUBE_WORDS = {ROLL: "roll", DOUBLE: "double", TAKE: "take", DROP: "drop", BEAVER: "beaver"}
 BAR = 25
 LETTERS = "XO"
 START_POSITION_ID = "4HPwATDgc/ABMA"
@@ -226,9 +234,32 @@ class Backgammon(Game):
 
     player_names = ("X", "O")
 
-    def __init__(self, scoring: str = "gammons"):
+    # The cubeless game's cube facts (cube and match games override them: games/backgammon_cube.py).
+    cube: str | None = None
+    match_length = 0
+    jacoby = False
+    beavers = False
+
+    def __new__(cls, scoring: str = "gammons", cube: str | None = None, match: object = None, **options: object):
+        """`Backgammon(cube="money", ...)` or `Backgammon(match=N)` builds the cube game (games/backgammon_cube.py)."""
+        if cls is Backgammon and (cube is not None or match is not None):
+            from games.backgammon_cube import CubeBackgammon  # the cubeless hot path never imports it
+
+            return super().__new__(CubeBackgammon)
+        return super().__new__(cls)
+
+    def __init__(
+        self,
+        scoring: str = "gammons",
+        cube: str | None = None,
+        match: object = None,
+        jacoby: object = None,
+        beavers: object = None,
+    ):
         if scoring not in ("gammons", "winloss"):
             raise ValueError(f"backgammon scoring must be 'gammons' or 'winloss', got {scoring!r}")
+        if jacoby is not None or beavers is not None:
+            raise ValueError("backgammon options jacoby and beavers belong to money play: add cube='money'")
         self.scoring = scoring
         self.max_payoff = 3.0 if scoring == "gammons" else 1.0
 
@@ -268,6 +299,10 @@ class Backgammon(Game):
         return (
             "games.make('backgammon')" if self.scoring == "gammons" else "games.make('backgammon', scoring='winloss')"
         )
+
+    def split_games(self, start: State, actions: Sequence[int]) -> list[tuple[State, list[int]]]:
+        """The games of a match's steps from `start` (see `split_games`); a cubeless or money game is one."""
+        return split_games(start, actions)
 
     def record_text(
         self, actions: Sequence[int], start: State | None = None, tags: dict[str, str] | None = None
@@ -486,6 +521,26 @@ def _start_text(state: BackgammonState) -> str:
     return pid
 
 
+def split_games(start: State, actions: Sequence[int]) -> list[tuple[State, list[int]]]:
+    """Cut a match's steps from `start` into its games: [(state at the game's start, that game's steps)].
+
+    A game ends with the step after which the match is over or the next game's opening roll comes
+    (`game_number` grows). A money game or a cubeless game is one piece.
+    """
+    out: list[tuple[State, list[int]]] = []
+    state, first, steps = start, start, []
+    for a in actions:
+        nxt = state.apply(a)
+        steps.append(a)
+        if nxt.game_number != state.game_number:
+            out.append((first, steps))
+            first, steps = nxt, []
+        state = nxt
+    if steps or not out:
+        out.append((first, steps))
+    return out
+
+
 # ---------------------------------------------------------------------------------------------
 # Position ID
 
@@ -616,6 +671,17 @@ class BackgammonState(State):
     """A backgammon position: both sides' checkers, who is to move or roll, and the unused dice."""
 
     __slots__ = ("game", "boards", "_player", "_turn", "dice", "_left", "_legal", "_blk")
+
+    # The cube facts of a cubeless state (cube and match states have their own: games/backgammon_cube.py).
+    cube_value = 1
+    cube_owner: int | None = None
+    score = (0, 0)
+    match_length = 0
+    crawford = False
+    cube_decision: str | None = None
+    double_offered = False
+    game_number = 0
+    game_result = None
 
     def __init__(
         self,

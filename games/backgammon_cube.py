@@ -1,0 +1,790 @@
+"""Backgammon with the doubling cube: money play and N-point matches (Crawford rule), gnubg Match IDs.
+
+`games.make("backgammon", cube="money")` and `games.make("backgammon", match=7)` build `CubeBackgammon`
+(`Backgammon.__new__` dispatches here, so the cubeless game's code and speed are untouched).
+docs/backgammon.md has the rules, defaults, flow, action ids, observation layout and Match ID.
+
+Flow of one game: the opening roll (no cube action before it) -> plays ... -> when a player is about
+to roll and may double (money, or a match game that is not the Crawford game; the cube centred or
+theirs; the doubled cube within `CUBE_LIMIT`), that player decides first: `[ROLL, DOUBLE]`. ROLL -> the
+usual chance node; DOUBLE -> the opponent decides `[TAKE, DROP]` (+ `BEAVER` in money play with beavers
+on): TAKE -> the cube doubles and the taker owns it, then the doubler rolls; BEAVER -> the taker takes
+and redoubles at once (cube x4, the beaver keeps the cube; no raccoons), then the doubler rolls;
+DROP -> the game ends and the doubler wins the cube's value before the double. A player who may not
+double goes straight to the chance node. A game borne off is worth cube x 1/2/3 (x1 with
+`scoring="winloss"`; money with the Jacoby rule: x1 while the cube is centred at 1).
+
+A match is one State sequence: when a game ends and nobody has reached N, the next state is the
+opening roll of the next game with the score updated, the cube centred at 1, `crawford` True exactly
+in the game after a player first reaches N-1, `game_number` + 1 and `game_result` naming the game just
+ended. The state is terminal only when the match is won; `returns()` is (+1, -1) or (-1, +1). Money
+play is one game: `returns()` are the points won. `split_games(start, actions)` cuts a match's steps
+into its games.
+
+Match ID (gnubg 1.07's 12-character key; our player i is gnubg's player i): 66 bits, little-endian
+bytes, base64 without padding: cube log2 (4 bits), cube owner (2: player 0, 1, or 3 = centred), player
+on roll (1), Crawford (1), game state (3: 0 none, 1 playing, 2 over, 3 resigned, 4 dropped), turn
+(1: who decides), double offered (1), resignation (2), die 1 (3), die 2 (3), match length (15, 0 =
+money), score of player 0 (15), score of player 1 (15).
+"""
+
+from __future__ import annotations
+
+import base64
+import re
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from games.backgammon import (
+    BEAVER,
+    CUBE_WORDS,
+    DOUBLE,
+    DROP,
+    LETTERS,
+    NUM_CUBE_ACTIONS,
+    ROLL,
+    START,
+    TAKE,
+    Backgammon,
+    BackgammonState,
+    decode_position_id,
+)
+from games.base import CHANCE, TERMINAL, IllegalActionError, NotationError, State, Turn, as_action
+
+CUBE_LIMIT = 4096  # the highest cube value (gnubg's MAX_CUBE): a double or beaver may not pass it
+OBSERVATION_SIZE = 211
+AWAY_SCALE = 25  # away-scores in the observation: min(away, 25) / 25
+
+# gnubg 1.07's money-session defaults (`show jacoby`, `show beavers`): the Jacoby rule on, beavers on
+# (gnubg allows 3 beavers/raccoons; this engine allows one beaver and no raccoon).
+DEFAULT_JACOBY = True
+DEFAULT_BEAVERS = True
+
+_TRUE = ("true", "yes", "on", "1")
+_FALSE = ("false", "no", "off", "0")
+_MID_RE = re.compile(r"^[A-Za-z0-9+/]{12}$")
+GAME_NONE, GAME_PLAYING, GAME_OVER, GAME_RESIGNED, GAME_DROP = range(5)
+
+
+class GameResult(NamedTuple):
+    """How one game ended: the winner, the points scored, 'single'/'gammon'/'backgammon'/'drop', the cube."""
+
+    winner: int
+    points: int
+    kind: str
+    cube_value: int
+
+
+class MatchIdFields(NamedTuple):
+    """The fields of a gnubg Match ID, as gnubg names them (players are gnubg's 0 and 1 = ours)."""
+
+    cube_value: int
+    cube_owner: int | None  # None: centred
+    player_on_roll: int  # fMove: who rolls (or has rolled) the dice
+    crawford: bool
+    game_state: int  # GAME_NONE, GAME_PLAYING, GAME_OVER, GAME_RESIGNED, GAME_DROP
+    turn: int  # fTurn: who is to decide (the opponent of the player on roll while a double is offered)
+    double_offered: bool
+    resignation: int  # 0 none, 1 single, 2 gammon, 3 backgammon
+    dice: tuple[int, int]  # (0, 0) before the roll
+    match_length: int  # 0 for money
+    score: tuple[int, int]
+
+
+def _bool_option(name: str, value: object, default: bool) -> bool:
+    if value is None:
+        return default
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, str) and value.strip().lower() in _TRUE + _FALSE:
+        return value.strip().lower() in _TRUE
+    raise ValueError(f"backgammon option {name} must be true or false, got {value!r}")
+
+
+def _match_option(value: object) -> int:
+    if isinstance(value, str) and value.strip().isdigit():
+        value = int(value.strip())
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 32767:
+        raise ValueError(f"backgammon option match must be a match length 1..32767 (points), got {value!r}")
+    return value
+
+
+class CubeBackgammon(Backgammon):
+    """Backgammon with the doubling cube: money play (`cube="money"`) or an N-point match (`match=N`)."""
+
+    num_actions = NUM_CUBE_ACTIONS
+    observation_shape = (OBSERVATION_SIZE,)
+
+    def __init__(
+        self,
+        scoring: str = "gammons",
+        cube: str | None = None,
+        match: object = None,
+        jacoby: object = None,
+        beavers: object = None,
+    ):
+        if scoring not in ("gammons", "winloss"):
+            raise ValueError(f"backgammon scoring must be 'gammons' or 'winloss', got {scoring!r}")
+        if cube is not None and match is not None:
+            raise ValueError("backgammon takes cube='money' or match=N, not both (a match always has the cube)")
+        if cube is not None and cube != "money":
+            raise ValueError(f"backgammon option cube must be 'money' (or use match=N for match play), got {cube!r}")
+        if match is not None and (jacoby is not None or beavers is not None):
+            raise ValueError("backgammon options jacoby and beavers are for money play (cube='money'), not matches")
+        self.scoring = scoring
+        self.cube = "money" if match is None else None
+        self.match_length = 0 if match is None else _match_option(match)
+        self.jacoby = self.match_length == 0 and _bool_option("jacoby", jacoby, DEFAULT_JACOBY)
+        self.beavers = self.match_length == 0 and _bool_option("beavers", beavers, DEFAULT_BEAVERS)
+        per_cube = 3.0 if scoring == "gammons" else 1.0
+        self.max_payoff = 1.0 if self.match_length else per_cube * CUBE_LIMIT
+
+    def initial_state(self) -> CubeState:
+        """The opening roll of the first game (score 0-0, cube centred at 1)."""
+        return self.opening()
+
+    def opening(self, score: Sequence[int] = (0, 0), crawford: bool = False, game_number: int = 0) -> CubeState:
+        """The opening roll of a game of the match at `score` (the Crawford game if `crawford`)."""
+        score = self._check_score(score, crawford)
+        return _cube_state(
+            BackgammonState(self, (START, START), CHANCE, -1, ()), 1, None, score, crawford, game_number, None, None
+        )
+
+    @property
+    def options(self) -> dict[str, object]:
+        """{"scoring", "cube": "money", "jacoby", "beavers"} or {"scoring", "match": N}."""
+        if self.match_length:
+            return {"scoring": self.scoring, "match": self.match_length}
+        return {"scoring": self.scoring, "cube": "money", "jacoby": self.jacoby, "beavers": self.beavers}
+
+    def facts(self) -> dict:
+        """The game's facts with its options."""
+        return {**super().facts(), **self.options}
+
+    def __repr__(self) -> str:
+        args = "".join(f", {k}={v!r}" for k, v in self.options.items() if (k, v) != ("scoring", "gammons"))
+        return f"games.make('backgammon'{args})"
+
+    def observations(self, states: Sequence[State], player: int) -> np.ndarray:
+        """[N, 211] float32: the cubeless 204 units of each state, then its cube block (= stacking observation())."""
+        base = super().observations(states, player)
+        if not states:
+            return np.zeros((0, OBSERVATION_SIZE), dtype=np.float32)
+        block = np.array([s.cube_block(player) for s in states], dtype=np.float32)  # [N, 7]
+        return np.concatenate([base, block], axis=1)
+
+    # -- building any cube or match state ------------------------------------------------------
+
+    def _check_score(self, score: Sequence[int], crawford: bool) -> tuple[int, int]:
+        try:
+            a, b = (int(x) for x in score)
+        except (TypeError, ValueError):
+            raise ValueError(f"score must be two ints (player 0's points, player 1's), got {score!r}") from None
+        n = self.match_length
+        if not n:
+            if (a, b) != (0, 0) or crawford:
+                raise ValueError("money play has no score and no Crawford game: score must be (0, 0)")
+            return (0, 0)
+        if not (0 <= a < n and 0 <= b < n):
+            raise ValueError(f"a score in a {n}-point match is 0..{n - 1} for each player, got ({a}, {b})")
+        if crawford and (a == n - 1) == (b == n - 1):
+            raise ValueError(f"the Crawford game needs exactly one player at {n - 1} (match point), got ({a}, {b})")
+        return (a, b)
+
+    def from_points(
+        self,
+        own: dict[int, int],
+        opponent: dict[int, int],
+        dice: tuple[int, int] | None = None,
+        player: int = 0,
+        *,
+        cube_value: int = 1,
+        cube_owner: int | None = None,
+        score: Sequence[int] = (0, 0),
+        crawford: bool = False,
+        double_offered: bool = False,
+    ) -> CubeState:
+        """A cube/match position from point counts (see `Backgammon.from_points`) and the cube, score, Crawford.
+
+        `player` is on roll. Without dice the state is that player's cube decision when they may double,
+        else the chance node; `double_offered=True` is the opponent's take decision on `player`'s double.
+        """
+        base = super().from_points(own, opponent, dice, player)
+        return self._cube_position(base, cube_value, cube_owner, score, crawford, double_offered)
+
+    def from_position_id(
+        self,
+        pid: str,
+        dice: tuple[int, int] | None = None,
+        player: int = 0,
+        *,
+        cube_value: int = 1,
+        cube_owner: int | None = None,
+        score: Sequence[int] = (0, 0),
+        crawford: bool = False,
+        double_offered: bool = False,
+    ) -> CubeState:
+        """A cube/match position from a Position ID with `player` on roll and the cube, score, Crawford."""
+        base = super().from_position_id(pid, dice, player)
+        return self._cube_position(base, cube_value, cube_owner, score, crawford, double_offered)
+
+    def _cube_position(
+        self,
+        base: BackgammonState,
+        cube_value: int,
+        cube_owner: int | None,
+        score: Sequence[int],
+        crawford: bool,
+        double_offered: bool,
+    ) -> CubeState:
+        if not (isinstance(cube_value, int) and 1 <= cube_value <= CUBE_LIMIT and cube_value & (cube_value - 1) == 0):
+            raise ValueError(f"the cube value is a power of 2 from 1 to {CUBE_LIMIT}, got {cube_value!r}")
+        if cube_owner not in (None, 0, 1):
+            raise ValueError(f"the cube owner is None (centred), 0 or 1, got {cube_owner!r}")
+        if (cube_owner is None) != (cube_value == 1):
+            raise ValueError(
+                f"a centred cube is at 1 and a cube at 2 or more has an owner, got {cube_value} owned by {cube_owner}"
+            )
+        score = self._check_score(score, crawford)
+        if crawford and cube_value != 1:
+            raise ValueError("nobody doubles in the Crawford game: the cube is centred at 1")
+        state = _cube_state(base, cube_value, cube_owner, score, crawford, 0, None, None)
+        turn = base._turn
+        if double_offered:
+            if not base.is_chance():
+                raise ValueError("a double is offered before the roll: give no dice with double_offered=True")
+            if not state._may_double(turn):
+                raise ValueError(f"{LETTERS[turn]} may not double here ({state.why_no_double(turn)})")
+            return state._offer()
+        if base.is_chance() and state._may_double(turn):
+            return state._on_roll_decision()
+        return state
+
+    def from_ids(self, position_id: str, match_id: str) -> CubeState:
+        """The state of a gnubg Position ID and Match ID (gnubg's combined form is 'POSITIONID:MATCHID')."""
+        f = decode_match_id(match_id)
+        n = self.match_length
+        if f.match_length != n:
+            have = f"a {f.match_length}-point match" if f.match_length else "money play"
+            want = f"a {n}-point match" if n else "money play"
+            raise ValueError(f"Match ID {match_id} is for {have}; this game is {want}")
+        if f.game_state == GAME_RESIGNED or f.resignation:
+            raise ValueError(f"Match ID {match_id} holds a resignation, which this engine does not play")
+        if f.game_state == GAME_NONE:
+            decode_position_id(position_id)  # checked, though the opening starts from the standard position
+            return self.opening(f.score, f.crawford)
+        if f.game_state in (GAME_OVER, GAME_DROP):
+            raise ValueError(f"Match ID {match_id} is of a finished game; give a position with the game on")
+        dice = f.dice if f.dice != (0, 0) else None
+        if (dice is None) != (0 in f.dice):
+            raise ValueError(f"Match ID {match_id} has one die only: {f.dice}")
+        if f.double_offered and (dice is not None or f.turn == f.player_on_roll):
+            raise ValueError(f"Match ID {match_id}: a double is offered before the roll, to the other player")
+        if not f.double_offered and f.turn != f.player_on_roll:
+            raise ValueError(f"Match ID {match_id}: the player to decide is not on roll, yet no double is offered")
+        return self.from_position_id(
+            position_id,
+            dice,
+            f.player_on_roll,
+            cube_value=f.cube_value,
+            cube_owner=f.cube_owner,
+            score=f.score,
+            crawford=f.crawford,
+            double_offered=f.double_offered,
+        )
+
+    def parse_position(self, text: str) -> CubeState:
+        """gnubg's 'POSITIONID:MATCHID' (or 'PID MID'); else a Position ID with who rolls and dice, cube centred."""
+        parts = text.replace(":", " ").split()
+        if len(parts) == 2 and _MID_RE.match(parts[1]):
+            try:
+                return self.from_ids(parts[0], parts[1])
+            except ValueError as e:
+                raise NotationError(f"cannot read backgammon position {text!r}: {e}") from None
+        base = super().parse_position(text)
+        try:
+            return self._cube_position(base, 1, None, (0, 0), False, False)
+        except ValueError as e:
+            raise NotationError(f"cannot read backgammon position {text!r}: {e}") from None
+
+
+def _cube_state(
+    base: BackgammonState,
+    cube_value: int,
+    cube_owner: int | None,
+    score: tuple[int, int],
+    crawford: bool,
+    game_number: int,
+    cube_decision: str | None,
+    game_result: GameResult | None,
+) -> CubeState:
+    """A CubeState with `base`'s board, roll and player, and the given cube facts."""
+    s = CubeState.__new__(CubeState)
+    s.game = base.game
+    s.boards = base.boards
+    s._player = base._player
+    s._turn = base._turn
+    s.dice = base.dice
+    s._left = base._left
+    s._legal = base._legal
+    s._blk = base._blk
+    s.cube_value = cube_value
+    s.cube_owner = cube_owner
+    s.score = score
+    s.crawford = crawford
+    s.game_number = game_number
+    s.cube_decision = cube_decision
+    s.game_result = game_result
+    return s
+
+
+class CubeState(BackgammonState):
+    """A position of a cube game or match: the board and roll, the cube, the score, the cube decision."""
+
+    __slots__ = ("cube_value", "cube_owner", "score", "crawford", "game_number", "cube_decision", "game_result")
+
+    # -- facts ----------------------------------------------------------------------------------
+
+    @property
+    def match_length(self) -> int:
+        """The match length N (0 for money play)."""
+        return self.game.match_length
+
+    @property
+    def double_offered(self) -> bool:
+        """Whether a double awaits the opponent's take or drop."""
+        return self.cube_decision == "take"
+
+    def may_double(self, player: int) -> bool:
+        """Whether `player` could double before their next roll (the cube, the Crawford game, the limit)."""
+        return self._may_double(player)
+
+    def _may_double(self, player: int) -> bool:
+        return (
+            not self.crawford
+            and (self.cube_owner is None or self.cube_owner == player)
+            and 2 * self.cube_value <= CUBE_LIMIT
+        )
+
+    def why_no_double(self, player: int) -> str:
+        """Why `player` may not double here, in words ('' if they may)."""
+        if self.crawford:
+            return "nobody doubles in the Crawford game"
+        if self.cube_owner is not None and self.cube_owner != player:
+            return f"the cube is {LETTERS[self.cube_owner]}'s"
+        if 2 * self.cube_value > CUBE_LIMIT:
+            return f"the cube is at its limit ({CUBE_LIMIT})"
+        return ""
+
+    # -- transitions ----------------------------------------------------------------------------
+
+    def _like(self, base: BackgammonState, cube_decision: str | None = None) -> CubeState:
+        return _cube_state(
+            base,
+            self.cube_value,
+            self.cube_owner,
+            self.score,
+            self.crawford,
+            self.game_number,
+            cube_decision,
+            None,
+        )
+
+    def _on_roll_decision(self) -> CubeState:
+        """This chance node turned into the player on roll's ROLL/DOUBLE decision."""
+        s = _cube_state(
+            self, self.cube_value, self.cube_owner, self.score, self.crawford, self.game_number, "double", None
+        )
+        s._player = self._turn
+        s._legal = [ROLL, DOUBLE]
+        return s
+
+    def _offer(self) -> CubeState:
+        """The opponent's TAKE/DROP(/BEAVER) decision on the player on roll's double."""
+        s = _cube_state(
+            self, self.cube_value, self.cube_owner, self.score, self.crawford, self.game_number, "take", None
+        )
+        s._player = 1 - self._turn
+        s._legal = [TAKE, DROP] + ([BEAVER] if self.game.beavers and 4 * self.cube_value <= CUBE_LIMIT else [])
+        return s
+
+    def _rolling(self, cube_value: int, cube_owner: int | None) -> CubeState:
+        """The chance node of the player on roll, with the cube as given."""
+        s = _cube_state(self, cube_value, cube_owner, self.score, self.crawford, self.game_number, None, None)
+        s._player = CHANCE
+        s._legal = None
+        return s
+
+    def _after(self, base: BackgammonState) -> CubeState:
+        """The cube game's state for a state the cubeless rules reached from this one."""
+        if isinstance(base, CubeState):
+            return base
+        player = base._player
+        if player == TERMINAL:
+            points = base.points() if self.game.scoring == "gammons" else 1
+            kind = ("single", "gammon", "backgammon")[base.points() - 1]
+            if self.game.jacoby and self.cube_value == 1:
+                points = 1  # the Jacoby rule: no gammons with the cube not turned
+            return self._end_game(base, base._turn, points * self.cube_value, kind)
+        state = self._like(base)
+        if player == CHANCE and base._turn >= 0 and state._may_double(base._turn):
+            return state._on_roll_decision()
+        return state
+
+    def _end_game(self, base: BackgammonState, winner: int, points: int, kind: str) -> CubeState:
+        """The state after a game ends: money: terminal; a match: the next game's opening, or terminal at N."""
+        result = GameResult(winner, points, kind, self.cube_value)
+        end = BackgammonState(self.game, base.boards, TERMINAL, winner, ())
+        n = self.game.match_length
+        if not n:
+            return _cube_state(end, self.cube_value, self.cube_owner, self.score, False, self.game_number, None, result)
+        old = self.score
+        score = (old[0] + points, old[1]) if winner == 0 else (old[0], old[1] + points)
+        if score[winner] >= n:
+            return _cube_state(
+                end, self.cube_value, self.cube_owner, score, self.crawford, self.game_number, None, result
+            )
+        crawford = max(score) == n - 1 and max(old) < n - 1
+        opening = BackgammonState(self.game, (START, START), CHANCE, -1, ())
+        return _cube_state(opening, 1, None, score, crawford, self.game_number + 1, None, result)
+
+    def apply(self, action: int) -> CubeState:
+        """The state after a checker move, PASS, a roll, or a cube action."""
+        if type(action) is not int:
+            action = as_action(action, self)
+        decision = self.cube_decision
+        if decision is None:
+            return self._after(super().apply(action))
+        if action not in self._legal:
+            raise self.illegal(action)
+        if action == ROLL:
+            return self._rolling(self.cube_value, self.cube_owner)
+        if action == DOUBLE:
+            return self._offer()
+        if action == TAKE:
+            return self._rolling(2 * self.cube_value, 1 - self._turn)
+        if action == BEAVER:
+            return self._rolling(4 * self.cube_value, 1 - self._turn)
+        return self._end_game(self, self._turn, self.cube_value, "drop")  # DROP
+
+    def plays(self) -> list[Turn]:
+        """One Turn per distinct afterstate: the cube actions at a cube decision, else the distinct plays."""
+        if self.cube_decision is not None:
+            return [Turn((a,), self.apply(a)) for a in self._legal]
+        return [Turn(t.actions, self._after(t.afterstate)) for t in super().plays()]
+
+    # -- results ----------------------------------------------------------------------------------
+
+    def returns(self) -> tuple[float, float]:
+        """Money: (+v, -v) for the winner of v points; a match: (+1, -1) for the match winner; (0, 0) before."""
+        if self._player != TERMINAL:
+            return (0.0, 0.0)
+        v = 1.0 if self.game.match_length else float(self.game_result.points)
+        return (v, -v) if self._turn == 0 else (-v, v)
+
+    def points(self) -> int:
+        """The points the last game was worth to its winner (cube included); 0 before the end."""
+        return self.game_result.points if self._player == TERMINAL else 0
+
+    def result_text(self) -> str:
+        """E.g. 'X wins (gammon, cube 2, 4 points)' or 'O wins the match 7-5'; empty before the end."""
+        if self._player != TERMINAL:
+            return ""
+        text = _game_result_text(self.game_result, self.game.jacoby)
+        if self.game.match_length:
+            w = self._turn
+            text += f"; {LETTERS[w]} wins the match {self.score[w]}-{self.score[1 - w]}"
+        return text
+
+    # -- observation ------------------------------------------------------------------------------
+
+    def cube_block(self, player: int) -> list[float]:
+        """The 7 cube units from `player`'s view: log2(cube)/12, own cube, their cube, double offered, aways, Crawford."""
+        n = self.game.match_length
+        if n:
+            away = [max(0, min(n - self.score[p], AWAY_SCALE)) / AWAY_SCALE for p in (player, 1 - player)]
+        else:
+            away = [0.0, 0.0]
+        return [
+            (self.cube_value.bit_length() - 1) / 12,
+            float(self.cube_owner == player),
+            float(self.cube_owner == 1 - player),
+            float(self.cube_decision == "take"),
+            away[0],
+            away[1],
+            float(self.crawford),
+        ]
+
+    def observation(self, player: int) -> np.ndarray:
+        """float32 [211]: the cubeless 204 units, then the cube block (see docs/backgammon.md)."""
+        return np.concatenate([super().observation(player), np.array(self.cube_block(player), dtype=np.float32)])
+
+    def key(self) -> tuple:
+        """The cubeless key plus the cube value and owner, score, Crawford flag and cube decision."""
+        return (*super().key(), self.cube_value, self.cube_owner, self.score, self.crawford, self.cube_decision)
+
+    # -- notation ---------------------------------------------------------------------------------
+
+    def action_to_string(self, action: int) -> str:
+        """'roll', 'double', 'take', 'drop', 'beaver' for cube actions; else as in the cubeless game."""
+        if self._player >= 0 and action in CUBE_WORDS:
+            return CUBE_WORDS[action]
+        return super().action_to_string(action)
+
+    def turn_to_string(self, actions: Sequence[int]) -> str:
+        """A cube action's word, a play in gnubg's notation, or a roll."""
+        if self.cube_decision is not None:
+            return " ".join(self.action_to_string(a) for a in actions)
+        return super().turn_to_string(actions)
+
+    def parse_move(self, text: str) -> list[int]:
+        """Cube words ('double', 'roll', 'take', 'drop', 'beaver'; gnubg's 'accept', 'reject', 'pass') or a play."""
+        word = text.strip().lower()
+        decision = self.cube_decision
+        if decision == "double":
+            if word in ("roll", "r", "no double"):
+                return [ROLL]
+            if word in ("double", "d"):
+                return [DOUBLE]
+            if not word:
+                raise NotationError("cannot read an empty move: you are on roll: type 'roll' or 'double'")
+            raise IllegalActionError(f"you are on roll: type 'roll' or 'double' (not {text.strip()!r})")
+        if decision == "take":
+            if word in ("take", "accept", "t"):
+                return [TAKE]
+            if word in ("drop", "pass", "reject", "p"):
+                return [DROP]
+            if word in ("beaver", "redouble", "b"):
+                if BEAVER in self._legal:
+                    return [BEAVER]
+                why = (
+                    "beavers are off in this game"
+                    if self.game.match_length == 0
+                    else "there are no beavers in match play"
+                )
+                if self.game.beavers:
+                    why = f"a beaver would pass the cube's limit ({CUBE_LIMIT})"
+                raise IllegalActionError(f"{why}: type 'take' or 'drop'")
+            offer = f"{LETTERS[self._turn]} doubles to {2 * self.cube_value}"
+            more = ", 'drop' or 'beaver'" if BEAVER in self._legal else " or 'drop'"
+            if not word:
+                raise NotationError(f"cannot read an empty move: {offer}: type 'take'{more}")
+            raise IllegalActionError(f"{offer}: type 'take'{more} (not {text.strip()!r})")
+        if word in CUBE_WORDS.values() or word in ("accept", "reject", "redouble"):
+            raise IllegalActionError(self._cube_word_refusal(word))
+        return super().parse_move(text)
+
+    def _cube_word_refusal(self, word: str) -> str:
+        """Why a cube word typed off a cube decision is refused."""
+        if self._player == TERMINAL:
+            return f"the {'match' if self.game.match_length else 'game'} is over: {self.result_text()}"
+        if word == "double":
+            if self._player == CHANCE and self._turn >= 0:
+                return f"you cannot double: {self.why_no_double(self._turn)}"
+            if self._player == CHANCE:
+                return "nobody doubles before the opening roll"
+            return "the dice are rolled: a double comes before the roll; play the dice"
+        if word == "roll":
+            return "the dice are rolled: play them" if self._player >= 0 else "the dice are to be rolled"
+        return "no double has been offered"
+
+    # -- Match ID ---------------------------------------------------------------------------------
+
+    def match_id(self) -> str:
+        """gnubg's Match ID of this state (see the module docstring); ValueError mid-play."""
+        return encode_match_id(self.match_id_fields())
+
+    def match_id_fields(self) -> MatchIdFields:
+        """The gnubg Match ID fields of this state."""
+        player, turn = self._player, self._turn
+        dice = (0, 0)
+        if player == TERMINAL:
+            r = self.game_result
+            state = GAME_DROP if r.kind == "drop" else GAME_OVER
+            on_roll = decides = turn
+        elif turn < 0:
+            state, on_roll, decides = GAME_NONE, 0, 0
+        else:
+            state, on_roll = GAME_PLAYING, turn
+            decides = player if player >= 0 else turn
+            if player >= 0 and self.cube_decision is None:
+                d = self.dice
+                if not (len(d) == 4 or (len(d) == 2 and d[0] != d[1])):
+                    raise ValueError("a Match ID names the roll at the start of a play; this state is in mid-play")
+                dice = (d[0], d[-1])
+        return MatchIdFields(
+            cube_value=self.cube_value,
+            cube_owner=self.cube_owner,
+            player_on_roll=on_roll,
+            crawford=self.crawford,
+            game_state=state,
+            turn=decides,
+            double_offered=self.cube_decision == "take",
+            resignation=0,
+            dice=dice,
+            match_length=self.game.match_length,
+            score=self.score,
+        )
+
+    def gnubg_id(self) -> str:
+        """gnubg's combined 'POSITIONID:MATCHID'."""
+        return f"{self.position_id()}:{self.match_id()}"
+
+    # -- display ----------------------------------------------------------------------------------
+
+    def cube_text(self) -> str:
+        """'cube 1, centred', 'cube 4, X's' and, in a match, 'match to 7: X 3, O 5, Crawford game'."""
+        owner = "centred" if self.cube_owner is None else f"{LETTERS[self.cube_owner]}'s"
+        text = f"cube {self.cube_value}, {owner}"
+        n = self.game.match_length
+        if n:
+            text += f"   match to {n}: X {self.score[0]}, O {self.score[1]}"
+            if self.crawford:
+                text += ", Crawford game"
+        return text
+
+    def render(self, viewer: int | None = None, color: bool = False, last: Sequence[int] = ()) -> str:
+        """The board (see `BackgammonState.render`), the cube and the match score, and the cube decision."""
+        if last and last[0] in CUBE_WORDS:
+            last = ()
+        lines = super().render(viewer, color, last).split("\n")
+        status = lines.pop()
+        t, p = self._turn, self._player
+        if self.cube_decision == "double":
+            status = f" {LETTERS[t]} (player {t}) on roll: 'roll' or 'double'   Position ID {self.position_id()}"
+        elif self.cube_decision == "take":
+            more = ", 'drop' or 'beaver'" if BEAVER in self._legal else " or 'drop'"
+            status = (
+                f" {LETTERS[p]} (player {p}): {LETTERS[t]} doubles to {2 * self.cube_value}, 'take'{more}"
+                f"   Position ID {self.position_id()}"
+            )
+        elif p == CHANCE and t < 0 and self.game_result is not None:
+            status = f" {_game_result_text(self.game_result, self.game.jacoby)}; game {self.game_number + 1}: {status.strip()}"
+        try:
+            status += f"   Match ID {self.match_id()}"
+        except ValueError:
+            pass
+        lines.append(f" {self.cube_text()}")
+        lines.append(status)
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return f"<backgammon {self.position_id()} player={self._player} dice={self.dice} {self.cube_text()}>"
+
+
+def _game_result_text(result: GameResult, jacoby: bool) -> str:
+    """'X wins (gammon, cube 2, 4 points)', 'O wins (X dropped the cube at 2, 2 points)'."""
+    w, v = result.winner, result.points
+    pts = f"{v} point{'s' if v != 1 else ''}"
+    if result.kind == "drop":
+        return f"{LETTERS[w]} wins ({LETTERS[1 - w]} dropped the double, {pts})"
+    how = result.kind if result.kind != "single" else "single game"
+    cube = f", cube {result.cube_value}" if result.cube_value > 1 else ""
+    if jacoby and result.cube_value == 1 and result.kind != "single":
+        how += ", counted single by the Jacoby rule"
+    return f"{LETTERS[w]} wins ({how}{cube}, {pts})"
+
+
+# ---------------------------------------------------------------------------------------------
+# Match ID codec
+
+
+_B64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/"
+_LAYOUT = (  # (field, bits) in gnubg's order, least significant bit first
+    ("cube", 4),
+    ("owner", 2),
+    ("on_roll", 1),
+    ("crawford", 1),
+    ("state", 3),
+    ("turn", 1),
+    ("doubled", 1),
+    ("resign", 2),
+    ("die1", 3),
+    ("die2", 3),
+    ("length", 15),
+    ("score0", 15),
+    ("score1", 15),
+)
+
+
+def encode_match_id(f: MatchIdFields) -> str:
+    """The 12-character gnubg Match ID of the fields."""
+    values = {
+        "cube": f.cube_value.bit_length() - 1,
+        "owner": 3 if f.cube_owner is None else f.cube_owner,
+        "on_roll": f.player_on_roll,
+        "crawford": int(f.crawford),
+        "state": f.game_state,
+        "turn": f.turn,
+        "doubled": int(f.double_offered),
+        "resign": f.resignation,
+        "die1": f.dice[0],
+        "die2": f.dice[1],
+        "length": f.match_length,
+        "score0": f.score[0],
+        "score1": f.score[1],
+    }
+    key, shift = 0, 0
+    for name, bits in _LAYOUT:
+        v = values[name]
+        if not 0 <= v < 1 << bits:
+            raise ValueError(f"Match ID field {name} = {v} does not fit in {bits} bits")
+        key |= v << shift
+        shift += bits
+    return base64.b64encode(key.to_bytes(9, "little")).decode("ascii")
+
+
+def decode_match_id(mid: str) -> MatchIdFields:
+    """The fields of a gnubg Match ID; ValueError naming what is wrong."""
+    if not isinstance(mid, str) or not _MID_RE.match(mid.strip()):
+        raise ValueError(f"invalid Match ID {mid!r}: expected 12 base64 characters such as 'cAkAAAAAAAAA'")
+    key = int.from_bytes(base64.b64decode(mid.strip()), "little")
+    v: dict[str, int] = {}
+    for name, bits in _LAYOUT:
+        v[name] = key & ((1 << bits) - 1)
+        key >>= bits
+    if key:
+        raise ValueError(f"invalid Match ID {mid!r}: stray bits after the score")
+    bad = ""
+    if v["owner"] == 2:
+        bad = "cube owner 2 (0, 1 or 3 = centred)"
+    elif v["state"] > GAME_DROP:
+        bad = f"game state {v['state']} (0-4)"
+    elif v["die1"] > 6 or v["die2"] > 6:
+        bad = f"dice {v['die1']}-{v['die2']}"
+    elif v["length"] and max(v["score0"], v["score1"]) > v["length"] + 3 * CUBE_LIMIT:
+        bad = "a score beyond the match"
+    if bad:
+        raise ValueError(f"invalid Match ID {mid!r}: {bad}")
+    return MatchIdFields(
+        cube_value=1 << v["cube"],
+        cube_owner=None if v["owner"] == 3 else v["owner"],
+        player_on_roll=v["on_roll"],
+        crawford=bool(v["crawford"]),
+        game_state=v["state"],
+        turn=v["turn"],
+        double_offered=bool(v["doubled"]),
+        resignation=v["resign"],
+        dice=(v["die1"], v["die2"]),
+        match_length=v["length"],
+        score=(v["score0"], v["score1"]),
+    )
+
+
+__all__ = [
+    "BEAVER",
+    "CUBE_LIMIT",
+    "DOUBLE",
+    "DROP",
+    "NUM_CUBE_ACTIONS",
+    "ROLL",
+    "TAKE",
+    "CubeBackgammon",
+    "CubeState",
+    "GameResult",
+    "MatchIdFields",
+    "decode_match_id",
+    "encode_match_id",
+]

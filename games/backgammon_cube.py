@@ -50,6 +50,7 @@ from games.backgammon import (
     Backgammon,
     BackgammonState,
     decode_position_id,
+    encode_position_id,
 )
 from games.base import CHANCE, TERMINAL, IllegalActionError, NotationError, State, Turn, as_action
 
@@ -91,6 +92,7 @@ class MatchIdFields(NamedTuple):
     dice: tuple[int, int]  # (0, 0) before the roll
     match_length: int  # 0 for money
     score: tuple[int, int]
+    jacoby: bool  # gnubg's fJacoby (bit 66 holds its negation; gnubg writes it off in matches)
 
 
 def _bool_option(name: str, value: object, default: bool) -> bool:
@@ -184,9 +186,11 @@ class CubeBackgammon(Backgammon):
             raise ValueError(f"score must be two ints (player 0's points, player 1's), got {score!r}") from None
         n = self.match_length
         if not n:
-            if (a, b) != (0, 0) or crawford:
-                raise ValueError("money play has no score and no Crawford game: score must be (0, 0)")
-            return (0, 0)
+            if crawford:
+                raise ValueError("money play has no Crawford game")
+            if a < 0 or b < 0 or max(a, b) > 0x7FFF:
+                raise ValueError(f"a money session's score is 0..32767 for each player, got ({a}, {b})")
+            return (a, b)
         if not (0 <= a < n and 0 <= b < n):
             raise ValueError(f"a score in a {n}-point match is 0..{n - 1} for each player, got ({a}, {b})")
         if crawford and (a == n - 1) == (b == n - 1):
@@ -270,6 +274,11 @@ class CubeBackgammon(Backgammon):
             have = f"a {f.match_length}-point match" if f.match_length else "money play"
             want = f"a {n}-point match" if n else "money play"
             raise ValueError(f"Match ID {match_id} is for {have}; this game is {want}")
+        if not n and f.jacoby != self.jacoby:
+            rule = "with" if f.jacoby else "without"
+            raise ValueError(
+                f"Match ID {match_id} is for money play {rule} the Jacoby rule; this game has jacoby={self.jacoby}"
+            )
         if f.game_state == GAME_RESIGNED or f.resignation:
             raise ValueError(f"Match ID {match_id} holds a resignation, which this engine does not play")
         if f.game_state == GAME_NONE:
@@ -298,9 +307,10 @@ class CubeBackgammon(Backgammon):
     def parse_position(self, text: str) -> CubeState:
         """gnubg's 'POSITIONID:MATCHID' (or 'PID MID'); else a Position ID with who rolls and dice, cube centred."""
         parts = text.replace(":", " ").split()
-        if len(parts) == 2 and _MID_RE.match(parts[1]):
+        if ":" in text or (len(parts) == 2 and _MID_RE.match(parts[1])):
+            pid, _, mid = text.strip().partition(":") if ":" in text else (parts[0], "", parts[1])
             try:
-                return self.from_ids(parts[0], parts[1])
+                return self.from_ids(pid.strip(), mid.strip())
             except ValueError as e:
                 raise NotationError(f"cannot read backgammon position {text!r}: {e}") from None
         base = super().parse_position(text)
@@ -438,10 +448,10 @@ class CubeState(BackgammonState):
         result = GameResult(winner, points, kind, self.cube_value)
         end = BackgammonState(self.game, base.boards, TERMINAL, winner, ())
         n = self.game.match_length
-        if not n:
-            return _cube_state(end, self.cube_value, self.cube_owner, self.score, False, self.game_number, None, result)
         old = self.score
         score = (old[0] + points, old[1]) if winner == 0 else (old[0], old[1] + points)
+        if not n:  # the session's score, as gnubg keeps it; the returns are this game's points
+            return _cube_state(end, self.cube_value, self.cube_owner, score, False, self.game_number, None, result)
         if score[winner] >= n:
             return _cube_state(
                 end, self.cube_value, self.cube_owner, score, self.crawford, self.game_number, None, result
@@ -601,9 +611,12 @@ class CubeState(BackgammonState):
         player, turn = self._player, self._turn
         dice = (0, 0)
         if player == TERMINAL:
-            r = self.game_result
-            state = GAME_DROP if r.kind == "drop" else GAME_OVER
-            on_roll = decides = turn
+            # as gnubg leaves a finished game: after a play the loser is on roll; after a drop the
+            # doubler is, and the turn is the dropper's
+            if self.game_result.kind == "drop":
+                state, on_roll, decides = GAME_DROP, turn, 1 - turn
+            else:
+                state, on_roll, decides = GAME_OVER, 1 - turn, 1 - turn
         elif turn < 0:
             state, on_roll, decides = GAME_NONE, 0, 0
         else:
@@ -626,11 +639,14 @@ class CubeState(BackgammonState):
             dice=dice,
             match_length=self.game.match_length,
             score=self.score,
+            jacoby=self.game.jacoby,
         )
 
     def gnubg_id(self) -> str:
-        """gnubg's combined 'POSITIONID:MATCHID'."""
-        return f"{self.position_id()}:{self.match_id()}"
+        """gnubg's combined 'POSITIONID:MATCHID', the Position ID from the Match ID's player on roll."""
+        fields = self.match_id_fields()
+        p = fields.player_on_roll
+        return f"{encode_position_id(self.boards[p], self.boards[1 - p])}:{encode_match_id(fields)}"
 
     # -- display ----------------------------------------------------------------------------------
 
@@ -706,6 +722,7 @@ _LAYOUT = (  # (field, bits) in gnubg's order, least significant bit first
     ("length", 15),
     ("score0", 15),
     ("score1", 15),
+    ("no_jacoby", 1),
 )
 
 
@@ -725,6 +742,7 @@ def encode_match_id(f: MatchIdFields) -> str:
         "length": f.match_length,
         "score0": f.score[0],
         "score1": f.score[1],
+        "no_jacoby": int(not f.jacoby),
     }
     key, shift = 0, 0
     for name, bits in _LAYOUT:
@@ -746,7 +764,7 @@ def decode_match_id(mid: str) -> MatchIdFields:
         v[name] = key & ((1 << bits) - 1)
         key >>= bits
     if key:
-        raise ValueError(f"invalid Match ID {mid!r}: stray bits after the score")
+        raise ValueError(f"invalid Match ID {mid!r}: stray bits after the Jacoby flag")
     bad = ""
     if v["owner"] == 2:
         bad = "cube owner 2 (0, 1 or 3 = centred)"
@@ -770,6 +788,7 @@ def decode_match_id(mid: str) -> MatchIdFields:
         dice=(v["die1"], v["die2"]),
         match_length=v["length"],
         score=(v["score0"], v["score1"]),
+        jacoby=not v["no_jacoby"],
     )
 
 

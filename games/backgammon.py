@@ -347,6 +347,8 @@ class Backgammon(Game):
             line = raw.strip()
             if not line or line == "; selfplay backgammon record (cubeless)":
                 continue
+            if line.startswith("; selfplay backgammon record ("):
+                raise NotationError(f"line {lineno}: the record is for {line[29:]}; this game is cubeless")
             if line.startswith(";"):
                 key, sep, value = line[1:].strip().partition(":")
                 key, value = key.strip(), value.strip()
@@ -355,7 +357,7 @@ class Backgammon(Game):
                 elif sep and key and not start_text:
                     tags[key] = value
                 continue
-            m = _RECORD_LINE.match(line)
+            m = RECORD_LINE.match(line)
             if m is None:
                 raise NotationError(
                     f"line {lineno}: cannot read {line!r}: expected a play line like "
@@ -383,7 +385,7 @@ class Backgammon(Game):
             if pid != state.position_id():
                 raise NotationError(f"{where}: Position ID {pid} differs from the replay's {state.position_id()}")
             try:
-                turn = _record_play(state, play)
+                turn = record_play(state, play)
             except ValueError as e:
                 kind = IllegalActionError if isinstance(e, IllegalActionError) else NotationError
                 raise kind(f"{where}: cannot read {play!r}: {str(e).splitlines()[0]}") from None
@@ -491,12 +493,12 @@ class Backgammon(Game):
         return BackgammonState.after_roll(self, boards, player, dice[0], dice[1])
 
 
-_RECORD_LINE = re.compile(
+RECORD_LINE = re.compile(
     r"^(\d+)\.\s+([XO])\s+([1-6])([1-6]):\s+(.*?)\s+([A-Za-z0-9+/]{14})(?:\s+\(opening (X[1-6] O[1-6])\))?$"
 )
 
 
-def _record_play(state: BackgammonState, text: str) -> list[int]:
+def record_play(state: BackgammonState, text: str) -> list[int]:
     """The play `text` names: the complete play written exactly so, else what `parse_move` reads.
 
     gnubg's notation merges one checker's steps ('3/off' for 3/1/off with 5-2), which `parse_move`

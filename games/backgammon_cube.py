@@ -44,15 +44,29 @@ from games.backgammon import (
     DROP,
     LETTERS,
     NUM_CUBE_ACTIONS,
+    RECORD_LINE,
     ROLL,
     START,
+    START_POSITION_ID,
     TAKE,
     Backgammon,
     BackgammonState,
     decode_position_id,
     encode_position_id,
+    record_play,
+    split_games,
 )
-from games.base import CHANCE, TERMINAL, IllegalActionError, NotationError, State, Turn, as_action
+from games.base import (
+    CHANCE,
+    TERMINAL,
+    IllegalActionError,
+    NotationError,
+    State,
+    Turn,
+    apply_all,
+    as_action,
+    split_turns,
+)
 
 CUBE_LIMIT = 4096  # the highest cube value (gnubg's MAX_CUBE): a double or beaver may not pass it
 OBSERVATION_SIZE = 211
@@ -176,6 +190,166 @@ class CubeBackgammon(Backgammon):
             return np.zeros((0, OBSERVATION_SIZE), dtype=np.float32)
         block = np.array([s.cube_block(player) for s in states], dtype=np.float32)  # [N, 7]
         return np.concatenate([base, block], axis=1)
+
+    # -- records --------------------------------------------------------------------------------
+
+    def record_header(self) -> str:
+        """The first line of this game's records, naming its options (a reader checks it)."""
+        if self.match_length:
+            rules = f"{self.match_length}-point match"
+        else:
+            rules = f"money, Jacoby {'on' if self.jacoby else 'off'}, beavers {'on' if self.beavers else 'off'}"
+        scoring = ", win/loss scoring" if self.scoring == "winloss" else ""
+        return f"; selfplay backgammon record ({rules}{scoring})"
+
+    def record_text(
+        self, actions: Sequence[int], start: State | None = None, tags: dict[str, str] | None = None
+    ) -> str:
+        """A plain-text record: the cubeless play lines, cube lines ('  7. O: double'), and in a match a line per game.
+
+        A cube line carries gnubg's combined ID of the state it was decided in. "No double" (ROLL) is
+        not written: a play line right after a player's ROLL/DOUBLE decision says they rolled.
+        """
+        state = start if start is not None else self.initial_state()
+        lines = [self.record_header()] + [f"; {k}: {v}" for k, v in (tags or {}).items()]
+        lines.append(f"; start: {_record_start_text(state)}")
+        n = 0
+        for game_start, steps in split_games(state, actions):
+            if self.match_length:
+                lines.append(f"; game {game_start.game_number + 1}: {_score_text(game_start)}")
+            roll = ""
+            node = game_start
+            for turn_start, turn in split_turns(game_start, steps):
+                node = apply_all(turn_start, turn)
+                if turn_start.is_chance():
+                    roll = turn_start.turn_to_string(turn)
+                    continue
+                if turn_start.cube_decision is not None:
+                    if turn != (ROLL,):
+                        n += 1
+                        who = LETTERS[turn_start.current_player]
+                        word = turn_start.turn_to_string(turn)
+                        lines.append(f"{n:>3}. {who}: {word:<31} {turn_start.gnubg_id()}")
+                    continue
+                n += 1
+                mover = LETTERS[turn_start.current_player]
+                dice = "".join(map(str, turn_start.dice[:2]))
+                play = turn_start.turn_to_string(turn)
+                note = f"   ({roll})" if roll.startswith("opening") else ""
+                lines.append(f"{n:>3}. {mover} {dice}: {play:<28} {turn_start.position_id()}{note}")
+                roll = ""
+            if node.game_result is not None and (node.is_terminal() or node.game_number != game_start.game_number):
+                lines.append(f"; result: {node.result_text() or _game_result_text(node.game_result, self.jacoby)}")
+        return "\n".join(lines) + "\n"
+
+    def parse_records(self, text: str) -> list[tuple[State, list[int], dict[str, str]]]:
+        """The game (money) or match of a `record_text` record: [(start, actions, tags)]; one-line errors.
+
+        The header must name this game's options; play lines are read as in the cubeless record, cube
+        lines by their word (their ID is checked against the replay), and a ROLL is put in where a play
+        follows a player's ROLL/DOUBLE decision.
+        """
+        tags: dict[str, str] = {}
+        start: CubeState | None = None
+        state: CubeState | None = None
+        actions: list[int] = []
+        header = self.record_header()
+        for lineno, raw in enumerate(text.splitlines(), 1):
+            line = raw.strip()
+            where = f"line {lineno}"
+            if not line:
+                continue
+            if line.startswith("; selfplay backgammon record"):
+                if line != header:
+                    raise NotationError(f"{where}: the record is for {line[29:]}, this game is {header[29:]}")
+                continue
+            if line.startswith(";"):
+                key, sep, value = line[1:].strip().partition(":")
+                key, value = key.strip(), value.strip()
+                if key == "start" and start is None:
+                    start = state = self._read_record_start(value, where)
+                elif key.startswith("game ") and state is not None:
+                    self._check_game_line(state, key, value, where)
+                elif sep and key and start is None:
+                    tags[key] = value
+                continue
+            if state is None:
+                raise NotationError(f"{where}: the record has no '; start: POSITION-ID' line before its moves")
+            cube = _CUBE_LINE.match(line)
+            if cube is not None:
+                state = self._replay_cube_line(state, cube, actions, where)
+                continue
+            m = RECORD_LINE.match(line)
+            if m is None:
+                raise NotationError(
+                    f"{where}: cannot read {line!r}: expected a play line like '  1. X 31: 8/5 6/5   "
+                    f"4HPwATDgc/ABMA' or a cube line like '  2. O: double   PID:MID'"
+                )
+            state = self._replay_play_line(state, m, actions, where)
+        if start is None:
+            raise NotationError("not a selfplay backgammon record: no '; start:' line")
+        return [(start, actions, tags)]
+
+    def _read_record_start(self, text: str, where: str) -> CubeState:
+        if text == START_POSITION_ID:
+            return self.initial_state()
+        try:
+            return self.parse_position(text)
+        except NotationError as e:
+            raise NotationError(f"{where}: {e}") from None
+
+    def _check_game_line(self, state: CubeState, key: str, value: str, where: str) -> None:
+        """'; game 3: X 2, O 1' must name the replay's game and score."""
+        if key != f"game {state.game_number + 1}" or value != _score_text(state):
+            raise NotationError(
+                f"{where}: the record says '{key}: {value}'; the replay is at game {state.game_number + 1}"
+                f" ({_score_text(state)})"
+            )
+
+    def _replay_cube_line(self, state: CubeState, m: re.Match, actions: list[int], where: str) -> CubeState:
+        _, letter, word, gid = m.groups()
+        if state.is_terminal():
+            raise NotationError(f"{where}: a cube action after the end ({state.result_text()})")
+        if state.current_player != LETTERS.index(letter) or state.cube_decision is None:
+            raise IllegalActionError(f"{where}: {letter} cannot {word} here: {state.render().splitlines()[-1].strip()}")
+        if gid != state.gnubg_id():
+            raise NotationError(f"{where}: ID {gid} differs from the replay's {state.gnubg_id()}")
+        try:
+            (action,) = state.parse_move(word)
+        except ValueError as e:
+            raise IllegalActionError(f"{where}: cannot read {word!r}: {e}") from None
+        actions.append(action)
+        return state.apply(action)
+
+    def _replay_play_line(self, state: CubeState, m: re.Match, actions: list[int], where: str) -> CubeState:
+        _, letter, d1, d2, play, pid, opening = m.groups()
+        mover, dice = LETTERS.index(letter), (int(d1), int(d2))
+        if state.is_terminal():
+            raise NotationError(f"{where}: a play after the end ({state.result_text()})")
+        if state.cube_decision == "double" and state.current_player == mover:
+            actions.append(ROLL)  # a play after the on-roll decision: the player rolled
+            state = state.apply(ROLL)
+        if state.is_chance():
+            if state.turn < 0:
+                if opening is None:
+                    raise NotationError(f"{where}: the opening roll needs its note, e.g. '(opening X3 O1)'")
+                outcome = self.roll_outcome(int(opening[1]), int(opening[4]), opening=True)
+            else:
+                outcome = self.roll_outcome(*dice)
+            actions.append(outcome)
+            state = state.apply(outcome)
+        if state.current_player != mover or sorted(state.dice[:2]) != sorted(dice):
+            seen = state.render().splitlines()[-1].strip()
+            raise NotationError(f"{where}: the line says {letter} {d1}{d2}; the replay has {seen}")
+        if pid != state.position_id():
+            raise NotationError(f"{where}: Position ID {pid} differs from the replay's {state.position_id()}")
+        try:
+            turn = record_play(state, play)
+        except ValueError as e:
+            kind = IllegalActionError if isinstance(e, IllegalActionError) else NotationError
+            raise kind(f"{where}: cannot read {play!r}: {str(e).splitlines()[0]}") from None
+        actions.extend(turn)
+        return apply_all(state, turn)
 
     # -- building any cube or match state ------------------------------------------------------
 
@@ -688,6 +862,21 @@ class CubeState(BackgammonState):
 
     def __repr__(self) -> str:
         return f"<backgammon {self.position_id()} player={self._player} dice={self.dice} {self.cube_text()}>"
+
+
+def _score_text(state: CubeState) -> str:
+    """'X 3, O 5' and ', Crawford' in the Crawford game."""
+    return f"X {state.score[0]}, O {state.score[1]}" + (", Crawford" if state.crawford else "")
+
+
+def _record_start_text(state: CubeState) -> str:
+    """A record's start: the Position ID alone at the first opening, else gnubg's combined ID."""
+    if state.turn < 0 and state.game_number == 0 and state.score == (0, 0) and not state.crawford:
+        return state.position_id()
+    return state.gnubg_id()
+
+
+_CUBE_LINE = re.compile(r"^(\d+)\.\s+([XO]):\s+(double|take|drop|beaver)\s+([A-Za-z0-9+/]{14}:[A-Za-z0-9+/]{12})$")
 
 
 def _game_result_text(result: GameResult, jacoby: bool) -> str:

@@ -307,3 +307,78 @@ def test_render_shows_the_cube_the_score_and_the_decision():
     crawford = MATCH7.from_points(LAST, O_FAR, player=1, score=(6, 5), crawford=True).render()
     assert "match to 7: X 6, O 5, Crawford game" in crawford
     assert "cube 1, centred" in MONEY.initial_state().render()
+
+
+# -- records ------------------------------------------------------------------------------------------
+
+
+def multi_game_match(g, min_games=3):
+    """The first seeded random match of `g` with at least `min_games` games (random play doubles often)."""
+    for seed in range(200):
+        states, actions = random_playout(g, seed)
+        if states[-1].game_number + 1 >= min_games:
+            return states, actions
+    raise AssertionError("no long match found")
+
+
+def test_a_match_record_lists_cube_actions_and_games_and_reads_back():
+    g = games.make("backgammon", match=5)
+    states, actions = multi_game_match(g)
+    text = g.record_text(actions, tags={"Event": "test"})
+    lines = text.splitlines()
+    assert lines[0] == "; selfplay backgammon record (5-point match)" and lines[1] == "; Event: test"
+    assert lines[3] == "; game 1: X 0, O 0"
+    games_played = states[-1].game_number + 1
+    assert sum(line.startswith("; game ") for line in lines) == games_played
+    assert sum(line.startswith("; result: ") for line in lines) == games_played
+    cube_lines = [line for line in lines if line.split()[1:2] in (["X:"], ["O:"])]
+    words = [line.split()[2] for line in cube_lines]
+    assert words == [CUBE_WORDS_BY_ID[a] for a in actions if a in (DOUBLE, TAKE, DROP, BEAVER)]
+    assert "roll" not in words  # no double is not written: the play line after it says the player rolled
+    ((start, back, tags),) = g.parse_records(text)
+    assert tags == {"Event": "test"} and start.key() == g.initial_state().key()
+    again = games.apply_all(start, back)
+    assert again.key() == states[-1].key() and again.is_terminal()
+    assert [a for a in back if a >= ROLL] == [a for a in actions if a >= ROLL]
+
+
+CUBE_WORDS_BY_ID = {DOUBLE: "double", TAKE: "take", DROP: "drop", BEAVER: "beaver"}
+
+
+def test_a_money_record_reads_back_and_a_record_of_other_options_is_refused():
+    states, actions = random_playout(MONEY, seed=3)
+    text = MONEY.record_text(actions)
+    assert text.startswith("; selfplay backgammon record (money, Jacoby on, beavers on)\n")
+    ((start, back, _),) = MONEY.parse_records(text)
+    assert games.apply_all(start, back).key() == states[-1].key()
+    with pytest.raises(NotationError, match=r"record is for \(money, Jacoby on, beavers on\), this game is \(7-point"):
+        MATCH7.parse_records(text)
+    with pytest.raises(NotationError, match="this game is cubeless"):
+        games.make("backgammon").parse_records(text)
+
+
+def test_a_record_starting_mid_match_carries_gnubgs_combined_id():
+    s = MATCH7.from_points(LAST, O_FAR, player=1, cube_value=2, cube_owner=1, score=(3, 5))
+    actions = [DOUBLE, TAKE, MATCH7.roll_outcome(6, 5)]
+    text = MATCH7.record_text(actions, start=s)
+    assert f"; start: {s.gnubg_id()}" in text
+    ((start, back, _),) = MATCH7.parse_records(text)
+    assert start.key() == s.key() and back == actions[:2]  # the roll has no play line yet: it is not kept
+
+
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        (("  2. O: double", "  2. X: double"), "X cannot double here"),
+        (("O: double   ", "O: beaver   "), "cannot read 'beaver'"),
+        (("; game 1: X 0, O 0", "; game 1: X 0, O 1"), "the replay is at game 1"),
+    ],
+)
+def test_a_bad_cube_record_is_a_one_line_error_naming_its_line(change, words):
+    states, actions = random_playout(MATCH7, seed=0)
+    text = MATCH7.record_text(actions)
+    assert change[0] in text
+    bad = text.replace(change[0], change[1], 1)
+    with pytest.raises(ValueError, match=words) as e:
+        MATCH7.parse_records(bad)
+    assert str(e.value).startswith("line ") and "\n" not in str(e.value)

@@ -414,7 +414,13 @@ class Backgammon(Game):
         return self.parse_position(" ".join(parts))
 
     def parse_position(self, text: str) -> BackgammonState:
-        """'PID', 'PID O' or 'PID X 31': a Position ID, who is on roll (X = player 0, the default), the dice."""
+        """'PID', 'PID O' or 'PID X 31': a Position ID, who is on roll (X = player 0, the default), the dice.
+
+        gnubg's 'POSITIONID:MATCHID' is read too when its Match ID fits the cubeless game (money play,
+        the cube centred at 1, no double offered, a game in play): it gives who is on roll and the dice.
+        """
+        if ":" in text:
+            return self._parse_gnubg_id(text)
         parts = text.replace(":", " ").split()
         player, dice = 0, None
         try:
@@ -433,6 +439,27 @@ class Backgammon(Game):
                 f"cannot read backgammon position {text!r} ({e}); write a gnubg Position ID, then optionally "
                 f"who is on roll (X or O) and the dice, e.g. '{START_POSITION_ID} O 31'"
             ) from None
+
+    def _parse_gnubg_id(self, text: str) -> BackgammonState:
+        from games.backgammon_cube import decode_match_id  # the Match ID codec lives with the cube games
+
+        pid, _, mid = text.strip().partition(":")
+        try:
+            f = decode_match_id(mid.strip())
+            if f.match_length:
+                raise ValueError(
+                    f"it is of a {f.match_length}-point match: use games.make('backgammon', match={f.match_length})"
+                )
+            if f.cube_value != 1 or f.double_offered:
+                raise ValueError(
+                    "it has the cube turned or a double offered: use games.make('backgammon', cube='money')"
+                )
+            if f.game_state != 1 or f.resignation:
+                raise ValueError("it has no game in play")
+            dice = f.dice if 0 not in f.dice else None
+            return self.from_position_id(pid.strip(), dice=dice, player=f.player_on_roll)
+        except ValueError as e:
+            raise NotationError(f"cannot read backgammon position {text!r}: {e}") from None
 
     @staticmethod
     def roll_outcome(d1: int, d2: int, opening: bool = False) -> int:

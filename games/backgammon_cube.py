@@ -463,8 +463,13 @@ class CubeBackgammon(Backgammon):
         dice = f.dice if f.dice != (0, 0) else None
         if (dice is None) != (0 in f.dice):
             raise ValueError(f"Match ID {match_id} has one die only: {f.dice}")
-        if f.double_offered and (dice is not None or f.turn == f.player_on_roll):
-            raise ValueError(f"Match ID {match_id}: a double is offered before the roll, to the other player")
+        if f.double_offered and f.turn == f.player_on_roll:
+            raise ValueError(
+                f"Match ID {match_id}: a beaver awaits the doubler's answer (gnubg's beaver); this engine plays"
+                " a beaver at once (cube x4, kept by the beaver): give the position after it"
+            )
+        if f.double_offered and dice is not None:
+            raise ValueError(f"Match ID {match_id}: a double is offered before the roll, yet dice are rolled")
         if not f.double_offered and f.turn != f.player_on_roll:
             raise ValueError(f"Match ID {match_id}: the player to decide is not on roll, yet no double is offered")
         return self.from_position_id(

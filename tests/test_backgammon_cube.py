@@ -382,3 +382,10 @@ def test_a_bad_cube_record_is_a_one_line_error_naming_its_line(change, words):
     with pytest.raises(ValueError, match=words) as e:
         MATCH7.parse_records(bad)
     assert str(e.value).startswith("line ") and "\n" not in str(e.value)
+
+
+def test_the_batched_twin_refuses_a_cube_game_in_one_line():
+    import games.batched as gb
+
+    with pytest.raises(ValueError, match="batched backgammon engine is cubeless"):
+        gb.from_states([MONEY.initial_state()])

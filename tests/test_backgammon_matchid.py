@@ -96,6 +96,7 @@ def test_our_states_write_the_match_ids_gnubg_wrote_for_them():
         ("4HPwATDgc/ABMA:cAkFAAAAAAAE", "without the Jacoby rule; this game has jacoby=True"),
         ("AAAAAOD/gwEAAA:" + encode_match_id(fields(game_state=GAME_OVER)), "finished game"),
         ("4HPwATDgc/ABMA:cIkWAAAAAAA/", "stray bits"),
+        ("APD/wQABAAAAAA:QRkAAAAAAAAA", "a beaver awaits the doubler's answer"),  # gnubg: double; beaver
     ],
 )
 def test_bad_combined_ids_are_one_line_notation_errors(text, words):
@@ -340,3 +341,13 @@ def test_finished_games_write_the_match_ids_gnubg_writes():
         else:  # the match goes on: we are at the next game's opening; gnubg holds the finished game
             assert gnubg_fields.game_state in (GAME_OVER, GAME_DROP) and gnubg_fields.score == state.score, where
     assert min(compared.values()) >= 2, compared
+
+
+def test_the_cubeless_game_reads_a_combined_id_that_fits_it():
+    g = games.make("backgammon")
+    s = g.parse_position("4HPwATDgc/ABMA:" + GNUBG_NO_JACOBY)  # money, cube centred, player 1 on roll, 2-1
+    assert s.turn == 1 and s.dice == (2, 1) and s.position_id() == "4HPwATDgc/ABMA"
+    with pytest.raises(NotationError, match=r"7-point match: use games.make\('backgammon', match=7\)"):
+        g.parse_position("AQAAAMD/BwMAAA:" + GNUBG_DOUBLED)
+    with pytest.raises(NotationError, match="cube turned"):
+        g.parse_position("APD/wQABAAAAAA:QRkAAAAAAAAA")

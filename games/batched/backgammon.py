@@ -186,7 +186,13 @@ class BatchedBackgammon(BatchedGame):
     observation_shape = (204,)
     s: BackgammonBatch
 
-    def __init__(self, n: int, seed: int | None = None, auto_reset: bool = False, scoring: str = "gammons"):
+    def __init__(
+        self, n: int, seed: int | None = None, auto_reset: bool = False, scoring: str = "gammons", **options: object
+    ):
+        if options:
+            raise ValueError(
+                f"the batched backgammon engine is cubeless (option scoring only), got {', '.join(sorted(options))}"
+            )
         self.game = Backgammon(scoring=scoring)
         self.scoring = scoring
         super().__init__(n, seed, auto_reset)

@@ -131,7 +131,7 @@ def run_gnubg(jobs: list[list[str]]) -> list[dict]:
         jobs_path, answers_path = Path(tmp, "jobs.json"), Path(tmp, "answers.json")
         jobs_path.write_text(json.dumps(jobs))
         env = {**os.environ, "SELFPLAY_JOBS": str(jobs_path), "SELFPLAY_ANSWERS": str(answers_path)}
-        subprocess.run(
+        done = subprocess.run(
             [find_gnubg(), "-t", "-q", "-r", "-p", str(SCRIPT)],
             env=env,
             cwd=tmp,
@@ -139,17 +139,32 @@ def run_gnubg(jobs: list[list[str]]) -> list[dict]:
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
             timeout=300,
-            check=True,
         )
-        answers = json.loads(answers_path.read_text())
-    assert len(answers) == len(jobs)
+        answers = [json.loads(line) for line in answers_path.read_text().splitlines()]
+    assert done.returncode == 0 and len(answers) == len(jobs), (
+        f"gnubg exited with {done.returncode} at job {len(answers)}: {jobs[len(answers) :][:1]}"
+    )
     return answers
+
+
+NO_CUBEINFO = "#no cubeinfo"  # gnubg 1.07's cubeinfo() segfaults on a match cube of 256 or more
+
+
+def gnubg_job(state) -> list[str]:
+    """The gnubg commands that set our state, and ask its reading of every field gnubg can give."""
+    job = ["set gnubgid " + state.gnubg_id()]
+    return job + [NO_CUBEINFO] if state.match_length and state.cube_value >= 256 else job
 
 
 def assert_fields_agree(state, answer: dict, where: str) -> None:
     """Our state's facts equal gnubg's reading of the same position, field by field."""
-    assert "error" not in answer, f"{where}: gnubg: {answer['error']}"
     f = state.match_id_fields()
+    if answer.get("error") == "LookupError: cubeinfo not asked":  # the fields posinfo() gives, and the ID
+        got = (answer["dice"], answer["turn"], bool(answer["doubled"]), answer["gamestate"])
+        assert got == (sorted(f.dice, reverse=True), f.turn, f.double_offered, f.game_state), where
+        assert decode_match_id(answer["id"].split(":")[1]) == f, where
+        return
+    assert "error" not in answer, f"{where}: gnubg: {answer['error']}"
     theirs = {
         "cube": answer["cube"],
         "owner": None if answer["owner"] == -1 else answer["owner"],
@@ -198,9 +213,9 @@ def random_cube_states(n: int, seed: int) -> list:
             state = game.opening((a, b), crawford=(a == game.match_length - 1) != (b == game.match_length - 1))
         while not state.is_terminal() and len(out) < n:
             d = state.dice
-            fresh = state.cube_decision is not None or (state.is_chance() and state.turn >= 0)
+            fresh = state.cube_decision is not None or state.is_chance()
             fresh = fresh or len(d) == 4 or (len(d) == 2 and d[0] != d[1])  # a roll not yet touched
-            if fresh and rng.random() < 0.3:
+            if fresh and rng.random() < (0.3 if state.cube_decision == "take" else 0.04):
                 out.append(state)
             if state.is_chance():
                 state = state.apply(sample_outcome(state, rng))
@@ -208,7 +223,7 @@ def random_cube_states(n: int, seed: int) -> list:
                 legal = state.legal_actions()
                 # double a tenth of the time, so that the cube and the score both move
                 if state.cube_decision == "double":
-                    state = state.apply(DOUBLE if rng.random() < 0.1 else ROLL)
+                    state = state.apply(DOUBLE if rng.random() < 0.15 else ROLL)
                 else:
                     state = state.apply(rng.choice(legal))
         if state.is_terminal() and len(out) < n:
@@ -220,9 +235,11 @@ def random_cube_states(n: int, seed: int) -> list:
 def test_our_match_ids_round_trip_through_gnubg_field_by_field():
     states = random_cube_states(400, seed=7)
     assert {s.cube_decision for s in states} == {None, "double", "take"}
-    assert len({s.score for s in states}) > 15 and any(s.crawford for s in states)
-    assert len({s.cube_value for s in states}) >= 4 and any(s.is_terminal() for s in states)
-    jobs = [["set gnubgid " + s.gnubg_id()] for s in states]
+    assert len({s.score for s in states}) > 40 and any(s.crawford for s in states)
+    assert {1, 2, 4, 8, 16} <= {s.cube_value for s in states}
+    assert {s.game.match_length for s in states} == {g.match_length for g in GAMES}
+    assert any(s.turn < 0 for s in states) and any(s.game.jacoby for s in states)
+    jobs = [gnubg_job(s) for s in states]
     for state, answer in zip(states, run_gnubg(jobs), strict=True):
         where = f"{state.gnubg_id()} ({state.game!r})"
         if state.double_offered:
@@ -243,8 +260,10 @@ def test_our_match_ids_round_trip_through_gnubg_field_by_field():
         if state.turn < 0:
             assert "error" in answer, f"{where}: gnubg holds no position before a game's opening roll"
             continue
-        if state.is_terminal() and state.match_length:
-            continue  # gnubg holds no position once a match is over (see the finished-games test)
+        if state.is_terminal():
+            # gnubg holds no position once a match is over, and its `set gnubgid` puts a finished money
+            # game back in play: the finished-games test compares these with games gnubg finishes itself
+            continue
         assert answer.get("id") == state.gnubg_id(), f"{where}: gnubg re-wrote it as {answer}"
         assert_fields_agree(state, answer, where)
         if not state.is_terminal():
@@ -309,7 +328,7 @@ def test_finished_games_write_the_match_ids_gnubg_writes():
     # gnubg plays the same endings: a bear-off (gammon with the cube at 2) and a drop, money and match.
     rng = random.Random(3)
     jobs, ours = [], []
-    for _ in range(24):
+    for _ in range(40):
         game = rng.choice(GAMES)
         n_pts = game.match_length
         score = (rng.randrange(max(n_pts, 1)), rng.randrange(max(n_pts, 1))) if n_pts else (0, 0)
@@ -318,9 +337,12 @@ def test_finished_games_write_the_match_ids_gnubg_writes():
         setup.append(f"new match {n_pts}" if n_pts else "new session")
         if n_pts > 1:
             setup.append(f"set score {score[0]} {score[1]}")
-        state = game.from_points({1: 1}, {18: 2, 13: 13}, player=player, score=score)
-        pid = state.position_id()
-        setup += [f"set turn {player}", f"set board {pid}"]
+        cube = 2 if rng.random() < 0.5 else 1
+        owner = player if cube > 1 else None
+        state = game.from_points({1: 1}, {18: 2, 13: 13}, player=player, score=score, cube_value=cube, cube_owner=owner)
+        setup += [f"set turn {player}", f"set board {state.position_id()}"]
+        if cube > 1:
+            setup += [f"set cube value {cube}", f"set cube owner {player}"]
         jobs.append(setup + ["set dice 2 1", "move 1/off"])
         rolling = state.apply(ROLL) if state.cube_decision == "double" else state
         ours.append(rolling.apply(game.roll_outcome(2, 1)).apply(action_id(1, 2)))

@@ -687,6 +687,12 @@ class CubeState(BackgammonState):
             text += f"; {LETTERS[w]} wins the match {self.score[w]}-{self.score[1 - w]}"
         return text
 
+    def afterstate_features(self) -> np.ndarray:
+        """The 198 units for the player who has just played, also when the opponent's cube decision comes next."""
+        if self.cube_decision == "double":
+            return self.features(1 - self._turn)
+        return super().afterstate_features()
+
     # -- observation ------------------------------------------------------------------------------
 
     def cube_block(self, player: int) -> list[float]:
@@ -842,8 +848,8 @@ class CubeState(BackgammonState):
 
     def render(self, viewer: int | None = None, color: bool = False, last: Sequence[int] = ()) -> str:
         """The board (see `BackgammonState.render`), the cube and the match score, and the cube decision."""
-        if last and last[0] in CUBE_WORDS:
-            last = ()
+        if (last and last[0] in CUBE_WORDS) or self._turn < 0:
+            last = ()  # a cube action is in the status line; a new game's board has no last play
         lines = super().render(viewer, color, last).split("\n")
         status = lines.pop()
         t, p = self._turn, self._player

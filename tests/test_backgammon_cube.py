@@ -389,3 +389,27 @@ def test_the_batched_twin_refuses_a_cube_game_in_one_line():
 
     with pytest.raises(ValueError, match="batched backgammon engine is cubeless"):
         gb.from_states([MONEY.initial_state()])
+
+
+def test_render_after_a_game_of_a_match_shows_the_result_and_the_new_game():
+    nxt = bear_off_last(MATCH7, O_FAR, score=(1, 3))
+    text = nxt.render(last=[action_id(1, 2)])
+    assert "X wins (gammon, 2 points); game 2: opening roll" in text and "last:" not in text
+    assert "match to 7: X 3, O 3" in text
+
+
+def test_afterstate_features_of_a_play_before_the_opponents_cube_decision():
+    s = MONEY.from_points({6: 2, 5: 2}, O_FAR, dice=(3, 1), player=0)
+    (turn, *_) = s.plays()
+    after = turn.afterstate
+    assert after.cube_decision == "double" and after.current_player == 1
+    assert np.array_equal(after.afterstate_features(), after.features(0))
+
+
+def test_cube_games_and_states_pickle():
+    import pickle
+
+    for g in (MONEY, MATCH7):
+        s = play_opening(g.initial_state())
+        again = pickle.loads(pickle.dumps(s))
+        assert again.key() == s.key() and again.game.options == g.options and type(again.game) is type(g)

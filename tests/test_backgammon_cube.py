@@ -413,3 +413,15 @@ def test_cube_games_and_states_pickle():
         s = play_opening(g.initial_state())
         again = pickle.loads(pickle.dumps(s))
         assert again.key() == s.key() and again.game.options == g.options and type(again.game) is type(g)
+
+
+@pytest.mark.parametrize("options", [{"cube": "money"}, {"match": 3}])
+def test_cube_games_pass_pettingzoos_and_gymnasiums_own_checks(options):
+    from gymnasium.utils.env_checker import check_env
+    from pettingzoo.test import api_test
+
+    from games.gymnasium import env as gym_env
+    from games.pettingzoo import env as pz_env
+
+    api_test(pz_env("backgammon", **options), num_cycles=300, verbose_progress=False)
+    check_env(gym_env("backgammon", seed=0, **options), skip_render_check=True)

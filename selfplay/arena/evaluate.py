@@ -22,6 +22,7 @@ from selfplay.arena import ratings
 from selfplay.arena.match import GameRecord
 from selfplay.arena.plots import plot_curves
 from selfplay.arena.runner import Task, play_tasks, schedule
+from selfplay.arena.stats import ppg_text
 from selfplay.arena.store import Store, StoredGame
 from training.evaluation import EvalReport, EvalRequest, MatchSummary
 
@@ -61,11 +62,15 @@ class Tally:
     losses: int = 0
     points: float = 0.0
     losses_by_colour: list[int] = field(default_factory=lambda: [0, 0])
+    payoffs: list[float] = field(default_factory=list)  # the first agent's payoff in each game
+    pairs: list[int | None] = field(default_factory=list)  # each game's colour-swapped pair, where known
 
-    def add(self, a_player: int, payoffs: tuple[float, float]) -> float:
+    def add(self, a_player: int, payoffs: tuple[float, float], pair: int | None = None) -> float:
         """Count one game where the first agent was `a_player`; its score (1, ½ or 0)."""
         mine, theirs = payoffs[a_player], payoffs[1 - a_player]
         self.points += mine
+        self.payoffs.append(mine)
+        self.pairs.append(pair)
         if mine > theirs:
             self.wins += 1
             return 1.0
@@ -78,7 +83,7 @@ class Tally:
 
     def add_stored(self, game: StoredGame) -> float:
         """Count a stored game of a scheduled pairing (the first agent plays player game_index % 2)."""
-        return self.add(int(game.game_index or 0) % 2, game.payoffs)
+        return self.add(int(game.game_index or 0) % 2, game.payoffs, game.pair)
 
     def summary(self, opponent: str) -> MatchSummary:
         """As the learners' MatchSummary."""
@@ -87,6 +92,10 @@ class Tally:
     def text(self) -> str:
         """'+W =D -L'."""
         return f"+{self.wins} ={self.draws} -{self.losses}"
+
+    def ppg(self) -> str:
+        """The first agent's points per game ± standard error (stats.ppg_text)."""
+        return ppg_text(self.payoffs, self.pairs)
 
 
 def ratings_by_step(

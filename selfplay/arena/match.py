@@ -17,6 +17,7 @@ from typing import Any
 
 from games import Game, IllegalActionError, State
 from games.base import sample_outcome
+from games.spec import game_spec
 from selfplay.agents import Agent, agent_name
 
 
@@ -24,7 +25,7 @@ from selfplay.agents import Agent, agent_name
 class GameRecord:
     """One finished game: who played, every move in notation, the result and the timings."""
 
-    game: str
+    game: str  # the game's canonical spec (games.spec.game_spec): its name, and its options where not default
     agents: tuple[str, str]  # agent names by player (0 moves first)
     seed: int
     opening: list[str]  # the forced opening moves, in notation (also the start of `moves`)
@@ -37,6 +38,9 @@ class GameRecord:
     started: str  # ISO 8601, UTC
     finished: str
     extra: dict[str, Any] = field(default_factory=dict)
+    game_options: dict[str, Any] = field(default_factory=dict)  # the game's resolved options (game.options)
+    cube_value: int | None = None  # the cube at the end (games with a doubling cube), else None
+    score: tuple[int, int] | None = None  # the match score at the end (points of player 0, of player 1), else None
 
     @property
     def num_decisions(self) -> int:
@@ -148,7 +152,7 @@ def play_game(
         else {"forfeit": f"player {forfeiter} ({names[forfeiter]}) {forfeit}", "forfeit_kind": kind}
     )
     return GameRecord(
-        game=game.name,
+        game=game_spec(game),
         agents=names,
         seed=seed,
         opening=opening_text,
@@ -161,7 +165,20 @@ def play_game(
         started=started,
         finished=_now(),
         extra=extra,
+        game_options=dict(game.options),
+        **final_facts(state),
     )
+
+
+def final_facts(state: State) -> dict[str, Any]:
+    """{cube_value, score} of a final state, for games whose states state them (the doubling cube); else {}."""
+    cube, score = getattr(state, "cube_value", None), getattr(state, "score", None)
+    out: dict[str, Any] = {}
+    if isinstance(cube, int):
+        out["cube_value"] = cube
+    if isinstance(score, tuple) and len(score) == 2:
+        out["score"] = (int(score[0]), int(score[1]))
+    return out
 
 
 @dataclass

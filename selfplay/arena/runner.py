@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import games
 from games.base import derive_seed, sample_outcome
+from games.spec import make_game
 from selfplay.agents import Agent, make_agent
 from selfplay.arena.match import GameRecord, pair_seed, play_game
 from training.parallel import make_backend
@@ -29,7 +30,7 @@ from training.parallel import make_backend
 class Task:
     """One scheduled game."""
 
-    game: str
+    game: str  # the game's spec (`games.spec`): name and options
     pairing: int
     game_index: int
     specs: tuple[str, str]  # by player: specs[0] moves first
@@ -107,10 +108,10 @@ def schedule(
     openings: str = "auto",
     move_time_limit: float | None = None,
 ) -> list[Task]:
-    """Every game of the schedule, pairing by pairing, in colour-swapped pairs."""
+    """Every game of the schedule, pairing by pairing, in colour-swapped pairs (`game_name`: a game spec)."""
     if n_games < 1:
         raise ValueError(f"--games must be >= 1, got {n_games}")
-    game = games.make(game_name)
+    game = make_game(game_name)
     mode, k = parse_openings(openings)
     tasks = []
     for p, (a, b) in enumerate(pairs_of_specs):
@@ -161,7 +162,9 @@ class AgentCache:
 
     def get(self, game_name: str, spec: str, seed: int) -> Agent:
         """The agent for `spec`, its random stream restarted from `seed`."""
-        game = self.games.setdefault(game_name, games.make(game_name))
+        if game_name not in self.games:
+            self.games[game_name] = make_game(game_name)
+        game = self.games[game_name]
         key = (game_name, spec)
         if key not in self.agents:
             self.agents[key] = make_agent(spec, game, seed=seed)
@@ -246,6 +249,6 @@ def play_tasks(
 
 def check_specs(game_name: str, specs: Iterable[str]) -> None:
     """Make (and close) every agent once, so config mistakes stop the run before any game."""
-    game = games.make(game_name)
+    game = make_game(game_name)
     for spec in specs:
         make_agent(spec, game, seed=0).close()

@@ -10,6 +10,7 @@ The standard formulas (as cutechess-cli and most engine testers print them):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 
@@ -79,3 +80,35 @@ class HeadToHead:
         else:
             elo = f"Elo {'+' if self.elo > 0 else '-'}inf (every game {'won' if self.elo > 0 else 'lost'})"
         return f"+{self.wins} ={self.draws} -{self.losses}  score {100 * self.score:.1f}%  {elo}  LOS {100 * self.los:.1f}%"
+
+
+def points_per_game(points: Sequence[float], pairs: Sequence[int | None] = ()) -> tuple[float, float]:
+    """(mean points per game, its standard error) of one side's payoffs (money play: cube × 1/2/3).
+
+    The two games of a colour-swapped pair share their dice, so their results are not independent:
+    when every game belongs to a complete pair (`pairs[i]` names game i's pair), the error is taken
+    over the pair means (n/2 independent samples); otherwise over the games. NaN error below two samples.
+    """
+    n = len(points)
+    if n == 0:
+        return 0.0, math.nan
+    mean = sum(points) / n
+    samples = list(points)
+    if len(pairs) == n and all(p is not None for p in pairs):
+        grouped: dict[int, list[float]] = {}
+        for p, x in zip(pairs, points, strict=True):
+            grouped.setdefault(int(p), []).append(x)  # type: ignore[arg-type]
+        if len(grouped) >= 2 and all(len(v) == 2 for v in grouped.values()):
+            samples = [sum(v) / 2 for v in grouped.values()]
+    m = len(samples)
+    if m < 2:
+        return mean, math.nan
+    mu = sum(samples) / m
+    var = sum((x - mu) ** 2 for x in samples) / (m - 1)
+    return mean, math.sqrt(var / m)
+
+
+def ppg_text(points: Sequence[float], pairs: Sequence[int | None] = ()) -> str:
+    """'ppg +0.123 ± 0.045' (± one standard error)."""
+    mean, se = points_per_game(points, pairs)
+    return f"ppg {mean + 0.0:+.3f} ± {se:.3f}" if math.isfinite(se) else f"ppg {mean + 0.0:+.3f}"

@@ -2,7 +2,8 @@
 
 One file (default `arena.sqlite`) in WAL mode, so several arena processes may write at once
 and readers never block writers. The schema is versioned (`meta.schema_version`) and migrated
-forward on open. Records are buffered and committed in one transaction at least every
+forward on open (a database of a newer schema is refused with one line, so an old selfplay never
+misreads one). Records are buffered and committed in one transaction at least every
 `commit_interval` seconds, so a killed arena loses at most the last second of games.
 """
 
@@ -19,7 +20,7 @@ from typing import Any
 from selfplay.arena.match import GameRecord
 
 APPLICATION = "selfplay-arena"
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 FORFEIT_KINDS = (
     "crash",
     "illegal",
@@ -63,12 +64,26 @@ MIGRATIONS: dict[int, list[str]] = {
             WHEN forfeit LIKE '%) took %' THEN 'time' END
            WHERE forfeit IS NOT NULL""",
     ],
+    # v3 (issue 19): `game` is the game's canonical spec (`backgammon`, `backgammon,cube=money,...`), so a
+    # cubeless and a money session are different games to ratings; the resolved options, the final cube
+    # value and the final (match) score are kept with each game. v2 rows were all played with the game's
+    # default options, so their `game` (the bare name) is already their canonical spec; their new columns
+    # stay NULL (options: the default game's; no cube).
+    3: [
+        "ALTER TABLE games ADD COLUMN game_options TEXT",
+        "ALTER TABLE games ADD COLUMN cube_value INTEGER",
+        "ALTER TABLE games ADD COLUMN score0 INTEGER",
+        "ALTER TABLE games ADD COLUMN score1 INTEGER",
+    ],
 }
+# Columns each version added, read as NULL from a read-only, unmigrated older file.
+ADDED_COLUMNS = {2: ("forfeit_kind",), 3: ("game_options", "cube_value", "score0", "score1")}
 
 
 COLUMNS = (
     "id, game, run, pairing, game_index, pair, agent0, agent1, seed, opening, moves, actions, players,"
-    " move_seconds, payoff0, payoff1, result, forfeit, forfeit_kind, started, finished"
+    " move_seconds, payoff0, payoff1, result, forfeit, forfeit_kind, started, finished, game_options, cube_value,"
+    " score0, score1"
 )
 
 
@@ -81,7 +96,7 @@ class StoredGame:
     """One game as read back from the store."""
 
     id: int
-    game: str
+    game: str  # the game's canonical spec: `games.spec.make_game(game)` rebuilds it
     run: str | None
     pairing: int | None
     game_index: int | None
@@ -99,6 +114,9 @@ class StoredGame:
     forfeit_kind: str | None  # one of FORFEIT_KINDS when the game ended by forfeit
     started: str
     finished: str
+    game_options: dict[str, Any] | None = None  # resolved options; None for games stored before schema v3
+    cube_value: int | None = None  # the final cube value (games with a doubling cube)
+    final_score: tuple[int, int] | None = None  # the final score (points of player 0, of player 1), where kept
 
     def score(self, player: int) -> float:
         """1, 0.5 or 0 for `player`."""
@@ -195,6 +213,10 @@ class Store:
                 record.extra.get("forfeit_kind"),
                 record.started,
                 record.finished,
+                json.dumps(record.game_options),
+                record.cube_value,
+                None if record.score is None else record.score[0],
+                None if record.score is None else record.score[1],
             )
         )
         if time.monotonic() - self._last_commit >= self.commit_interval:
@@ -208,7 +230,8 @@ class Store:
                 self.conn.executemany(
                     "INSERT OR IGNORE INTO games (game, run, pairing, game_index, pair, agent0, agent1, seed, opening,"
                     " moves, actions, players, move_seconds, payoff0, payoff1, result, forfeit, forfeit_kind, started,"
-                    " finished) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    " finished, game_options, cube_value, score0, score1)"
+                    f" VALUES ({', '.join('?' * 24)})",
                     self._pending,
                 )
                 self.conn.execute("COMMIT")
@@ -250,7 +273,7 @@ class Store:
         if run is not None:
             where.append("run = ?")
             args.append(run)
-        columns = COLUMNS if self.version >= 2 else COLUMNS.replace("forfeit_kind", "NULL")  # read-only, unmigrated
+        columns = self._columns()
         sql = (
             f"SELECT {columns} FROM games"
             + (" WHERE " + " AND ".join(where) if where else "")
@@ -262,9 +285,17 @@ class Store:
     def game(self, game_id: int) -> StoredGame | None:
         """The stored game with this id, or None."""
         self.flush()
-        columns = COLUMNS if self.version >= 2 else COLUMNS.replace("forfeit_kind", "NULL")
+        columns = self._columns()
         row = self.conn.execute(f"SELECT {columns} FROM games WHERE id = ?", (int(game_id),)).fetchone()
         return _stored(row) if row is not None else None
+
+    def _columns(self) -> str:
+        """The SELECT list: columns a read-only, unmigrated older file lacks are read as NULL."""
+        names = COLUMNS.split(", ")
+        for version, added in ADDED_COLUMNS.items():
+            if self.version < version:
+                names = ["NULL" if n.strip() in added else n for n in names]
+        return ", ".join(names)
 
     def agents(self, game: str | None = None) -> list[str]:
         """Identities of every agent with a stored game, sorted."""
@@ -288,7 +319,7 @@ class Store:
 
 def _stored(row: tuple) -> StoredGame:
     (id_, game, run, pairing, game_index, pair, a0, a1, seed, opening, moves, actions, players, secs, p0, p1,
-     result, forfeit, forfeit_kind, started, finished) = row  # fmt: skip
+     result, forfeit, forfeit_kind, started, finished, options, cube, score0, score1) = row  # fmt: skip
     return StoredGame(
         id=id_,
         game=game,
@@ -309,4 +340,7 @@ def _stored(row: tuple) -> StoredGame:
         forfeit_kind=forfeit_kind,
         started=started,
         finished=finished,
+        game_options=None if options is None else json.loads(options),
+        cube_value=cube,
+        final_score=None if score0 is None or score1 is None else (score0, score1),
     )

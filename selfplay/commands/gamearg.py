@@ -1,0 +1,40 @@
+"""`--game NAME[,key=value,...]` for every command: one argparse type over `games.spec`.
+
+The value is checked when the command line is read (an unknown game, option or value is one
+argparse error line naming the game's options) and kept as the canonical spec string
+(`games.spec.game_spec`), so what a command records is the resolved game whatever the spelling.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import games
+from games.spec import GameSpecError, canonical
+
+GAME_METAVAR = "NAME[,key=value]"
+
+
+def game_type(text: str) -> str:
+    """The canonical game spec of `text`; argparse.ArgumentTypeError (one line) if it is not one."""
+    try:
+        return canonical(text)
+    except GameSpecError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def game_help(what: str = "the game") -> str:
+    """Help text for a --game flag: what it names, the games, the option syntax."""
+    return f"{what}: {', '.join(games.names())}, with options as NAME,key=value (e.g. backgammon,cube=money)"
+
+
+def add_game_argument(
+    p: argparse.ArgumentParser, *, default: str | None = None, required: bool = False, what: str = "the game", **kw
+) -> None:
+    """Add `--game NAME[,key=value,...]` to `p` (its value: the canonical spec string, or `default`)."""
+    default_text = f" (default {default})" if default is not None else ""
+    p.add_argument("--game", type=game_type, default=default, required=required, metavar=GAME_METAVAR,
+                   help=game_help(what) + default_text, **kw)  # fmt: skip
+
+
+__all__ = ["GAME_METAVAR", "add_game_argument", "game_help", "game_type"]

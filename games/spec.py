@@ -2,7 +2,8 @@
 
 `parse_game_spec("backgammon,cube=money,jacoby=false")` -> `("backgammon", {"cube": "money",
 "jacoby": False})`: each value is converted to the type the game's constructor declares for the
-option (bool, int, float, str; `none` for an optional one). `make_game(text)` builds the game;
+option (bool, int, float, str; `none` for an optional one); an option declared `object` (or not
+annotated, without a default) reaches the game as the text typed, for the game to convert and check. `make_game(text)` builds the game;
 `game_spec(game)` writes the canonical spec back — the name, then every option whose resolved
 value differs from the default game's, in the game's own order — so two spelling of one game
 (`backgammon` and `backgammon,scoring=gammons`) have one identity, and `make_game(game_spec(g))`
@@ -27,19 +28,25 @@ class GameSpecError(ValueError):
     """A game spec that names no game, an option the game lacks, or a value the option does not take."""
 
 
-def option_types(name: str) -> dict[str, tuple[type, bool, Any]]:
-    """{option: (type, optional, default)} as the game's constructor declares them (keyword parameters)."""
+def option_types(name: str) -> dict[str, tuple[type | None, bool, Any]]:
+    """{option: (type or None, optional, default)} as the game's constructor declares them (keyword parameters).
+
+    The type is None for an option the game converts itself (annotated `object`/`Any`).
+    """
     cls = games.game_class(name)
     try:
         hints = typing.get_type_hints(cls.__init__)
     except Exception:  # an annotation that does not resolve: fall back to the defaults' types
         hints = {}
-    out: dict[str, tuple[type, bool, Any]] = {}
+    out: dict[str, tuple[type | None, bool, Any]] = {}
     for p in list(inspect.signature(cls.__init__).parameters.values())[1:]:
         if p.kind not in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
             continue
         default = None if p.default is p.empty else p.default
-        hint = hints.get(p.name, type(default) if default is not None else str)
+        hint = hints.get(p.name, type(default) if default is not None else object)
+        if hint in (object, Any):
+            out[p.name] = (None, False, default)
+            continue
         args = typing.get_args(hint)
         optional = (typing.get_origin(hint) in (typing.Union, types.UnionType)) and type(None) in args
         base = next((a for a in args if a is not type(None)), str) if optional else hint
@@ -55,7 +62,7 @@ def options_text(name: str) -> str:
     """'scoring=<str> (default gammons), ...': the options a game accepts, for error lines and help."""
     parts = []
     for key, (kind, optional, default) in option_types(name).items():
-        kind_text = kind.__name__ + ("|none" if optional else "")
+        kind_text = "value" if kind is None else kind.__name__ + ("|none" if optional else "")
         parts.append(f"{key}=<{kind_text}> (default {format_value(default)})")
     return ", ".join(parts) or "none"
 
@@ -69,7 +76,9 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
-def _convert(name: str, key: str, text: str, kind: type, optional: bool) -> Any:
+def _convert(name: str, key: str, text: str, kind: type | None, optional: bool) -> Any:
+    if kind is None:
+        return text  # the game converts (and checks) this option itself
     if optional and text.lower() == "none":
         return None
     if kind is bool:

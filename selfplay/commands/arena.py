@@ -2,9 +2,15 @@
 
     selfplay arena --game tictactoe --agents random minimax mcts:sims=200 --games 40
     selfplay arena --game checkers --gauntlet alphabeta:depth=4 --agents random alphabeta:depth=2
+    selfplay arena --game backgammon,cube=money --agents td:builtin gnubg:ply=0 --games 1000
+    selfplay arena --game backgammon --match 7 --agents td:builtin gnubg:ply=0 --games 200
     selfplay arena sprt mcts:sims=400 mcts:sims=200 --game tictactoe --elo0 0 --elo1 50
     selfplay arena export --pdn out.pdn
-`run` is the default mode, so `selfplay arena --game ...` plays a round robin or gauntlet.
+    selfplay arena export --mat out.mat --game backgammon,match=7
+`run` is the default mode, so `selfplay arena --game ...` plays a round robin or gauntlet. `--game`
+takes options (`NAME,key=value,...`); the game's canonical spec is its identity in the store, so a
+cubeless and a money session are rated apart. A money session's table adds points per game ± one
+standard error; with `--match N` every arena game is a whole N-point match (results: match wins).
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 import games
+from games.spec import GameSpecError, canonical, game_spec, has_option, make_game, parse_game_spec
 from selfplay.arena import ratings
 from selfplay.arena.evaluate import Tally, play_scheduled
 from selfplay.arena.export import export_records
@@ -31,6 +38,7 @@ from selfplay.arena.runner import (
 from selfplay.arena.sprt import SPRT
 from selfplay.arena.stats import HeadToHead
 from selfplay.arena.store import Store
+from selfplay.commands.gamearg import add_game_argument
 from selfplay.commands.ratings import check_plot_path
 from training.parallel import BACKENDS, prepare_backend
 
@@ -69,15 +77,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     sprt_p.add_argument("--max-pairs", type=int, default=20000, help="stop undecided after this many pairs")
     sprt_p.set_defaults(func=run_sprt)
 
-    export_p = modes.add_parser("export", help="export stored games (checkers: PDN)")
-    export_p.add_argument("--pdn", required=True, metavar="FILE", help="write the checkers games here as PDN")
+    export_p = modes.add_parser("export", help="export stored games (checkers: PDN; backgammon: gnubg .mat)")
+    target = export_p.add_mutually_exclusive_group(required=True)
+    target.add_argument("--pdn", metavar="FILE", help="write the checkers games here as PDN")
+    target.add_argument("--mat", metavar="FILE",
+                        help="write backgammon matches / money sessions as gnubg .mat text (several: FILE-001.mat, ...)")  # fmt: skip
     export_p.add_argument("--db", default="arena.sqlite", help="arena database (default arena.sqlite)")
-    export_p.add_argument("--game", default="checkers", help="game to export (default checkers)")
+    add_game_argument(export_p, what="the stored games to export (default: checkers for --pdn, every backgammon "
+                      "variant for --mat)")  # fmt: skip
+    export_p.add_argument("--game-id", type=int, default=None, metavar="N", help="only the stored game with this id")
     export_p.set_defaults(func=run_export)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--game", required=True, choices=games.names(), help="the game to play")
+    add_game_argument(p, required=True, what="the game to play")
+    p.add_argument("--match", type=int, default=None, metavar="N",
+                   help="play N-point matches (the game's match=N option): each arena game is a whole match")  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed for chance, openings and agents (default 0)")
     p.add_argument("--workers", type=int, default=1,
                    help="worker processes, or Ray tasks with --backend ray (0: every CPU; default 1)")  # fmt: skip
@@ -102,6 +117,23 @@ def execution(args: argparse.Namespace) -> tuple[int, str, str | None, int]:
     return args.workers, args.backend, args.ray_address, chunk
 
 
+def resolve_game(args: argparse.Namespace) -> str:
+    """The canonical spec of --game with --match N laid over it; a one-line error where that cannot be."""
+    if args.match is None:
+        return args.game
+    name, options = parse_game_spec(args.game)
+    if not has_option(name, "match"):
+        raise ValueError(f"--match: {name} has no match play (it has no 'match' option); drop --match")
+    if args.match < 1:
+        raise ValueError(f"--match must be a match length >= 1 (points), got {args.match}")
+    if "match" in options and options["match"] not in (args.match, str(args.match)):
+        raise ValueError(f"--match {args.match} contradicts --game {args.game}; give the match length once")
+    try:
+        return canonical(f"{args.game},match={args.match}" if "match" not in options else args.game)
+    except GameSpecError as e:
+        raise ValueError(f"--match {args.match} with --game {args.game}: {e}") from None
+
+
 def default_mode(argv: list[str]) -> list[str]:
     """`arena --game ...` means `arena run --game ...`."""
     if argv[:1] == ["arena"] and (len(argv) == 1 or argv[1] not in (*MODES, "-h", "--help")):
@@ -111,6 +143,7 @@ def default_mode(argv: list[str]) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Play the schedule (or what is missing of it), then print the results and ratings."""
+    game_name = resolve_game(args)
     ex = execution(args)
     specs = list(args.agents)
     if args.gauntlet is not None and args.gauntlet not in specs:
@@ -123,11 +156,11 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         check_plot_path(args.plot)
     pairs_of_specs = pairings(specs, args.gauntlet)
-    tasks = schedule(args.game, pairs_of_specs, args.games, args.seed, args.openings, args.move_time)
+    tasks = schedule(game_name, pairs_of_specs, args.games, args.seed, args.openings, args.move_time)
     # The schedule's key leaves out --games: game i of a pairing is the same whatever the total, so asking
     # for more games of the same schedule extends it (only the missing games are played).
-    key = run_key("run", args.game, pairs_of_specs, args.seed, args.openings, args.move_time)
-    check_specs(args.game, specs)
+    key = run_key("run", game_name, pairs_of_specs, args.seed, args.openings, args.move_time)
+    check_specs(game_name, specs)
     with Store(args.db) as store:
         done = store.done(key)
         if done and not args.resume:
@@ -145,13 +178,15 @@ def run(args: argparse.Namespace) -> int:
                 bar.set_postfix_str(f"{a} {tallies[task.pairing].text()} {b}")
         store.flush()
         played = [g for g in store.games(run=key) if (g.game_index or 0) < args.games]
-        print(f"{args.game}: {len(pairs_of_specs)} pairings x {args.games} games, seed {args.seed}, db {args.db}")
-        print(format_pairings(pairs_of_specs, played))
+        game = make_game(game_name)
+        unit = f"{game.match_length}-point matches" if getattr(game, "match_length", 0) else "games"
+        print(f"{game_name}: {len(pairs_of_specs)} pairings x {args.games} {unit}, seed {args.seed}, db {args.db}")
+        print(format_pairings(pairs_of_specs, played, points=game.max_payoff > 1))
         print()
-        table = ratings.fit(store, args.game, anchor=_anchor(specs))
+        table = ratings.fit(store, game_name, anchor=_anchor(specs))
         print(ratings.format_table(table))
         if args.plot:
-            ratings.plot_history(store, args.game, args.plot, anchor=table.anchor)
+            ratings.plot_history(store, game_name, args.plot, anchor=table.anchor)
             print(f"plot: {args.plot}")
     return 0
 
@@ -160,8 +195,12 @@ def _anchor(specs: list[str]) -> str:
     return "random" if "random" in specs else specs[0]
 
 
-def format_pairings(pairs_of_specs: list[tuple[str, str]], played: list) -> str:
-    """One line per pairing: W/D/L of the first agent, score, Elo difference ± margin, LOS."""
+def format_pairings(pairs_of_specs: list[tuple[str, str]], played: list, points: bool = False) -> str:
+    """One line per pairing: W/D/L of the first agent, score, Elo difference ± margin, LOS.
+
+    `points` (games whose payoffs are not just ±1, e.g. backgammon with gammons or the cube): also the
+    first agent's points per game ± one standard error.
+    """
     tallies: dict[int, Tally] = defaultdict(Tally)
     forfeits = 0
     for g in played:
@@ -172,6 +211,8 @@ def format_pairings(pairs_of_specs: list[tuple[str, str]], played: list) -> str:
     for p, (a, b) in enumerate(pairs_of_specs):
         t = tallies[p]
         line = HeadToHead(t.wins, t.draws, t.losses).summary() if t.wins + t.draws + t.losses else "no games"
+        if points and t.payoffs:
+            line += f"  {t.ppg()}"
         lines.append(f"{a:<{width}}{b:<{width}}{line}")
     if forfeits:
         lines.append(f"({forfeits} games ended by forfeit: illegal move, crash or time; see the DB's forfeit column)")
@@ -180,6 +221,7 @@ def format_pairings(pairs_of_specs: list[tuple[str, str]], played: list) -> str:
 
 def run_sprt(args: argparse.Namespace) -> int:
     """Play colour-swapped pairs until the SPRT decides."""
+    game_name = resolve_game(args)
     ex = execution(args)
     if args.agent_a == args.agent_b:
         raise ValueError("sprt needs two different agents")
@@ -187,15 +229,15 @@ def run_sprt(args: argparse.Namespace) -> int:
         raise ValueError("--max-pairs must be >= 1")
     test = SPRT(args.elo0, args.elo1, args.alpha, args.beta)
     mode, k = parse_openings(args.openings)
-    check_specs(args.game, [args.agent_a, args.agent_b])
-    game = games.make(args.game)
-    key = run_key("sprt", args.game, args.agent_a, args.agent_b, args.seed, args.openings, args.elo0, args.elo1)
-    print(f"SPRT {args.agent_a} vs {args.agent_b} on {args.game}: H0 elo={args.elo0:g}, H1 elo={args.elo1:g}, "
+    check_specs(game_name, [args.agent_a, args.agent_b])
+    game = make_game(game_name)
+    key = run_key("sprt", game_name, args.agent_a, args.agent_b, args.seed, args.openings, args.elo0, args.elo1)
+    print(f"SPRT {args.agent_a} vs {args.agent_b} on {game_name}: H0 elo={args.elo0:g}, H1 elo={args.elo1:g}, "
           f"alpha={args.alpha:g} beta={args.beta:g}; LLR bounds ({test.lower:.2f}, {test.upper:.2f})")  # fmt: skip
 
     def tasks():
         for i in range(2 * args.max_pairs):
-            yield make_task(game, args.game, 0, i, args.agent_a, args.agent_b, args.seed, mode, k, args.move_time)
+            yield make_task(game, game_name, 0, i, args.agent_a, args.agent_b, args.seed, mode, k, args.move_time)
 
     halves: dict[int, float] = {}
     verdict = None
@@ -232,18 +274,51 @@ def run_sprt(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    """Write the stored games of a game to a PDN file (checkers)."""
+    """Write stored games: checkers as PDN (--pdn), backgammon matches and money sessions as gnubg .mat (--mat)."""
     if not Path(args.db).is_file():
         raise ValueError(f"no arena database at {args.db}")
-    if args.game not in games.names():
-        raise ValueError(f"unknown game {args.game!r}; known games: {', '.join(games.names())}")
-    game = games.make(args.game)
+    if args.pdn:
+        return _export_pdn(args)
+    return _export_mat(args)
+
+
+def _selected(store: Store, game_name: str | None, game_id: int | None) -> list:
+    if game_id is not None:
+        g = store.game(game_id)
+        if g is None:
+            raise ValueError(f"no stored game with id {game_id} in the database")
+        return [g]
+    return store.games(game=game_name)
+
+
+def _export_pdn(args: argparse.Namespace) -> int:
+    game_name = args.game or "checkers"
+    game = make_game(game_name)
     if game.record_format != "pdn":
-        raise ValueError(f"--pdn export is for checkers; {args.game} has no PDN format")
-    with Store(args.db) as store:
-        stored = store.games(game=args.game)
+        raise ValueError(f"--pdn export is for checkers; {game_name} has no PDN format")
+    with Store(args.db, readonly=True) as store:
+        stored = [g for g in _selected(store, game_name, args.game_id) if g.game == game_spec(game)]
     if not stored:
-        raise ValueError(f"{args.db} has no {args.game} games")
+        raise ValueError(f"{args.db} has no {game_name} games")
     export_records(game, stored, args.pdn)
-    print(f"wrote {len(stored)} {args.game} games to {args.pdn}")
+    print(f"wrote {len(stored)} {game_name} games to {args.pdn}")
+    return 0
+
+
+def _export_mat(args: argparse.Namespace) -> int:
+    from selfplay.arena.mat_export import mat_sessions, write_sessions
+
+    with Store(args.db, readonly=True) as store:
+        if args.game_id is not None:
+            stored = _selected(store, None, args.game_id)
+        else:
+            names = [args.game] if args.game else [n for n in store.game_names() if n.split(",")[0] == "backgammon"]
+            stored = [g for n in names for g in store.games(game=n)]
+    if not stored:
+        where = args.game or "backgammon"
+        raise ValueError(f"{args.db} has no {where} games to export as .mat")
+    sessions = mat_sessions(stored)
+    written = write_sessions(sessions, args.mat)
+    for path, session in zip(written, sessions, strict=True):
+        print(f"wrote {path}: {session.description}")
     return 0

@@ -20,6 +20,7 @@ from typing import IO
 import games
 from games import IllegalActionError, NotationError, State
 from games.base import sample_outcome
+from games.spec import make_game
 from selfplay.agents import Agent, AgentSpecError, make_agent
 from training.run import atomic_write
 
@@ -462,7 +463,7 @@ def build_session(
     stdout: IO[str],
 ) -> PlaySession:
     """A session from the command line's choices (bad choices raise ValueError)."""
-    game = games.make(game_name)
+    game = make_game(game_name)
     start = game.parse_position(start_text) if start_text else None
     if watch:
         if len(watch) != 2:

@@ -8,6 +8,8 @@ import statistics
 import time
 
 import games
+from games.spec import make_game
+from selfplay.commands.gamearg import GAME_METAVAR, game_help, game_type
 from games.base import sample_outcome
 from selfplay.bench import batched
 
@@ -37,7 +39,7 @@ def run_engines(names: list[str], seconds: float, repeats: int, seed: int) -> li
     """Median games/s and decisions/s over `repeats` runs of `seconds` for each game."""
     rows = []
     for name in names:
-        game = games.make(name)
+        game = make_game(name)
         rates = [random_play_rate(game, seconds, seed + r) for r in range(repeats)]
         rows.append(
             {
@@ -60,7 +62,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The benchmark's flags."""
-    p.add_argument("--game", choices=games.names(), action="append", help="game to time (repeatable; default all)")
+    p.add_argument("--game", type=game_type, action="append", metavar=GAME_METAVAR,
+                   help=game_help("game to time (repeatable; default all)"))  # fmt: skip
     p.add_argument("--seconds", type=float, default=2.0, help="seconds per timed run (default 2)")
     p.add_argument("--repeats", type=int, default=3, help="timed runs per game; the median is reported (default 3)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")

@@ -18,6 +18,8 @@ import statistics
 import time
 
 import games
+from games.spec import make_game
+from selfplay.commands.gamearg import GAME_METAVAR, game_help, game_type
 from games.base import sample_outcome
 from mcts import MCTSConfig, RolloutEvaluator, UniformEvaluator, search, search_batch
 
@@ -74,7 +76,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The benchmark's flags."""
-    p.add_argument("--game", choices=games.names(), action="append", help="game (repeatable; default tictactoe)")
+    p.add_argument("--game", type=game_type, action="append", metavar=GAME_METAVAR,
+                   help=game_help("game (repeatable; default tictactoe)"))  # fmt: skip
     p.add_argument("--sims", type=int, default=1000, help="simulations per search (default 1000)")
     p.add_argument("--rollouts", type=int, default=1, help="random rollouts per leaf for UCT (default 1)")
     p.add_argument("--repeats", type=int, default=5, help="timed searches; the median is reported (default 5)")
@@ -92,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--sims, --repeats and --rollouts must be >= 1")
     print(f"MCTS, median of {args.repeats} searches, one core")
     for name in args.game or ["tictactoe"]:
-        game = games.make(name)
+        game = make_game(name)
         rates = uct_rate(game, args.sims, args.rollouts, args.repeats, args.seed)
         wall = [w for w, _ in rates]
         cpu = [c for _, c in rates]

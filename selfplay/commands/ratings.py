@@ -7,12 +7,13 @@ from pathlib import Path
 
 from selfplay.arena import ratings
 from selfplay.arena.store import Store
+from selfplay.commands.gamearg import add_game_argument
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `ratings` sub-command."""
     p = sub.add_parser("ratings", help="Elo ratings (Bradley-Terry, 95%% intervals) from the arena database")
-    p.add_argument("--game", help="only this game (default: every game in the database)")
+    add_game_argument(p, what="only this game and its options (default: every game in the database)")
     p.add_argument("--db", default="arena.sqlite", help="arena database (default arena.sqlite)")
     p.add_argument("--anchor", default=None, help="the agent rated 0 (default random; else the first by name)")
     p.add_argument(

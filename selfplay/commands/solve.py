@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 
 import games
+from games.spec import make_game
+from selfplay.commands.gamearg import add_game_argument
 from games import State
 
 
@@ -18,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="dynamic programming: value iteration or policy iteration (tic-tac-toe)",
         description="Solve the game as an MDP against a fixed opponent, or as a two-player game (self).",
     )
-    p.add_argument("--game", default="tictactoe", choices=games.names(), help="game (default tictactoe)")
+    add_game_argument(p, default="tictactoe")
     p.add_argument("--method", required=True, choices=("value-iteration", "policy-iteration"))
     p.add_argument(
         "--opponent",
@@ -78,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0.0 <= args.gamma <= 1.0:
         raise ValueError(f"--gamma must be in [0, 1], got {args.gamma}")
-    game = games.make(args.game)
+    game = make_game(args.game)
     opponent = opponent_policy(args.opponent, game, args.seed)
     full = enumerate_states(game, max_states=args.max_states)
     kw = dict(

@@ -8,6 +8,12 @@ while the game stays on the expected path. Agents declare the games they play (`
 
 Spec options (`kind:ARG,key=value`) are converted by `check_options`, whose one-line
 `AgentSpecError`s every agent kind shares. The spec registry itself is `selfplay.agents`.
+
+Cube decisions (backgammon with `cube="money"` or `match=N`): where `state.cube_decision` is set
+("double": the player on roll chooses `roll` or `double`; "take": the opponent chooses `take`,
+`drop` or `beaver`), `TurnAgent.act` and `RandomAgent.act` ask `agent.cube_action(state)`. Its
+default is the simple cube policy `simple_cube_action`: never double, always take. Agents with a
+cube model (td, gnubg) override it; `evaluate` at a cube decision may fill `Evaluation.cube`.
 """
 
 from __future__ import annotations
@@ -46,6 +52,12 @@ class Evaluation:
     depth: int | None = None  # alpha-beta: the depth searched
     nodes: int | None = None  # alpha-beta: the nodes visited
     q: dict[int, float] = field(default_factory=dict)  # searched actions' values, where known
+    # At a cube decision: {"no double": e, "double, take": e, "double, drop": e} for the player on roll
+    # (the doubler), in points (money, the cube's value included) or match-winning chance (`cube_units`),
+    # and the proper action in gnubg's words ("double, take", "no double, take", "too good to double, drop").
+    cube: dict[str, float] = field(default_factory=dict)
+    cube_units: str = ""  # "points" or "mwc"
+    cube_decision: str = ""
 
 
 class Agent:
@@ -82,6 +94,10 @@ class Agent:
         """The agent's value of `state` and its ranked moves, when it can say."""
         return None
 
+    def cube_action(self, state: State) -> int:
+        """The action at a cube decision (`state.cube_decision` set); default: never double, always take."""
+        return simple_cube_action(state)
+
     def evaluate_many(self, states: Sequence[State]) -> list[Evaluation | None]:
         """`evaluate` of each state; agents that batch (one engine call for all) override it."""
         return [self.evaluate(s) for s in states]
@@ -114,6 +130,9 @@ class TurnAgent(Agent):
 
     def act(self, state: State) -> int:
         """The next decision of the chosen turn; a new choice when the game left the planned path."""
+        if is_cube_decision(state):
+            self._plan, self._expect = (), None
+            return self.cube_action(state)
         if self._plan and state.key() == self._expect:
             a, self._plan = self._plan[0], self._plan[1:]
         else:
@@ -129,7 +148,7 @@ class TurnAgent(Agent):
 
 
 class RandomAgent(Agent):
-    """Uniformly random legal actions from a seeded generator."""
+    """Uniformly random legal actions from a seeded generator; at a cube decision the simple policy (no double, take)."""
 
     kind = "random"
 
@@ -143,13 +162,43 @@ class RandomAgent(Agent):
         return cls(seed)
 
     def act(self, state: State) -> int:
-        """A legal action chosen uniformly."""
+        """A legal action chosen uniformly (a cube decision: never double, always take)."""
+        if is_cube_decision(state):
+            return self.cube_action(state)
         return self.rng.choice(state.legal_actions())
 
     def policy(self, state: State) -> dict[int, float]:
-        """Uniform over the legal actions."""
+        """Uniform over the legal actions (a cube decision: all on the simple policy's action)."""
+        if is_cube_decision(state):
+            return {self.cube_action(state): 1.0}
         legal = state.legal_actions()
         return {a: 1.0 / len(legal) for a in legal}
+
+
+def is_cube_decision(state: State) -> bool:
+    """Whether `state` is a cube decision (a game with the doubling cube sets `state.cube_decision`)."""
+    return getattr(state, "cube_decision", None) is not None
+
+
+def cube_action_named(state: State, word: str) -> int:
+    """The legal action whose notation is `word` ('roll', 'double', 'take', 'drop', 'beaver'); ValueError if none."""
+    for a in state.legal_actions():
+        if state.action_to_string(a) == word:
+            return a
+    raise ValueError(f"no legal {word!r} here (legal: {[state.action_to_string(a) for a in state.legal_actions()]})")
+
+
+def simple_cube_action(state: State) -> int:
+    """The simple cube policy: never double ('roll'), always take ('take')."""
+    return cube_action_named(state, "roll" if state.cube_decision == "double" else "take")
+
+
+def cubeless_only(game: Game) -> str | None:
+    """Why an agent without a cube model refuses `game` (None for a game without the doubling cube)."""
+    if getattr(game, "cube", None) or getattr(game, "match_length", 0):
+        kind = "a match" if getattr(game, "match_length", 0) else "money play with the cube"
+        return f"has no cube model and plays cubeless {game.name} only, not {kind} (use td, gnubg, pubeval or random)"
+    return None
 
 
 def check_options(

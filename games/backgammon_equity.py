@@ -192,7 +192,7 @@ class CubeAnalysis:
     @property
     def should_double(self) -> bool:
         """Whether doubling beats not doubling, against the opponent's best reply."""
-        return self.may_double and (self.auto_double or min(self.take, self.drop) > self.no_double)
+        return self.may_double and (self.auto_double or min(self.take, self.drop) >= self.no_double)
 
     @property
     def should_take(self) -> bool:
@@ -391,3 +391,67 @@ def mwc_to_equity(mwc: float, score: MatchScore, cube: int, met: MatchEquityTabl
     met = met or MatchEquityTable.load()
     win, lose = _outcome_mwc(met, score, cube), _outcome_mwc(met, score, -cube)
     return 2.0 * (mwc - lose) / (win - lose) - 1.0 if not math.isclose(win, lose) else 0.0
+
+
+# -- positions and decisions (duck-typed on the engine's state facts; no engine import) -----------
+
+
+def no_contact(own: tuple[int, ...], opp: tuple[int, ...]) -> bool:
+    """A race: every checker of each side (bar included) has passed every opposing one; boards in own frames."""
+    own_back = max((i for i in range(25, 0, -1) if own[i]), default=0)
+    opp_back = max((i for i in range(25, 0, -1) if opp[i]), default=0)
+    # An opposing checker on its point q stands on own point 25 - q; contact iff 25 - opp_back < own_back.
+    return own_back < 25 - opp_back if opp_back else True
+
+
+def pips(board: tuple[int, ...]) -> int:
+    """The pip count of a side (its own frame, 25 = bar)."""
+    return sum(p * board[p] for p in range(1, 26))
+
+
+def position_efficiency(own: tuple[int, ...], opp: tuple[int, ...]) -> float:
+    """gnubg's cube efficiency for the position with `own` on roll (race value by its pips, else contact)."""
+    return cube_efficiency(no_contact(own, opp), pips(own))
+
+
+def match_score_of(state: object, player: int) -> MatchScore:
+    """The match score seen by `player` in a match state (its away score first)."""
+    n = state.match_length  # type: ignore[attr-defined]
+    score = state.score  # type: ignore[attr-defined]
+    crawford = bool(state.crawford)  # type: ignore[attr-defined]
+    post = not crawford and max(score) == n - 1
+    return MatchScore(n - score[player], n - score[1 - player], crawford, post)
+
+
+def analyse(state: object, probs: Probabilities, x: float, met: MatchEquityTable | None = None) -> CubeAnalysis:
+    """The cube decision at a cube state for its player on roll (`state.turn`), from that player's probabilities."""
+    roller = state.turn  # type: ignore[attr-defined]
+    cube, owner = state.cube_value, state.cube_owner  # type: ignore[attr-defined]
+    mine = "centre" if owner is None else "me" if owner == roller else "opponent"
+    if state.cube_decision == "take":  # type: ignore[attr-defined]
+        mine = "centre" if owner is None else "me"  # the doubler's cube before the double
+    if mine == "opponent":
+        raise ValueError("the player on roll does not hold the cube here")
+    if state.match_length:  # type: ignore[attr-defined]
+        return match_cube(probs, match_score_of(state, roller), cube, mine, x, met)
+    game = state.game  # type: ignore[attr-defined]
+    return money_cube(probs, cube, mine, x, jacoby=game.jacoby, beavers=game.beavers)
+
+
+def decision_word(state: object, analysis: CubeAnalysis) -> str:
+    """The cube action the analysis calls for at `state`: 'roll' or 'double'; 'take', 'drop' or 'beaver'."""
+    if state.cube_decision == "double":  # type: ignore[attr-defined]
+        return "double" if analysis.should_double else "roll"
+    if analysis.beaver and "beaver" in (state.action_to_string(a) for a in state.legal_actions()):  # type: ignore[attr-defined]
+        return "beaver"
+    return "take" if analysis.should_take else "drop"
+
+
+def mover_value(state: object, analysis: CubeAnalysis) -> float:
+    """The value of the cube decision for the player deciding, in payoff units (money points; match ±1)."""
+    doubled = min(analysis.take, analysis.drop)
+    best = doubled if analysis.should_double or state.cube_decision == "take" else analysis.no_double  # type: ignore[attr-defined]
+    if analysis.units == "mwc":
+        best = 2.0 * best - 1.0
+    roller = state.turn  # type: ignore[attr-defined]
+    return best if state.current_player == roller else -best  # type: ignore[attr-defined]

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from games import Game, State
-from games.agent import Agent, AgentSpecError, Evaluation, check_options
+from games.agent import Agent, AgentSpecError, Evaluation, check_options, is_cube_decision
 
 EXACT, LOWER, UPPER = 0, 1, 2
 INF = math.inf
@@ -212,6 +212,8 @@ class AlphaBetaAgent(Agent):
 
     def act(self, state: State) -> int:
         """The best action found."""
+        if is_cube_decision(state):  # cube decisions: the simple policy (the search has no cube model)
+            return self.cube_action(state)
         legal = state.legal_actions()
         if len(legal) == 1:
             return legal[0]

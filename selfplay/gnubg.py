@@ -8,7 +8,10 @@ and Position IDs computed by gnubg itself — with no port to pick, no FIBS boar
 race between starting a server and connecting to it. Answers are JSON lines on a private copy of
 gnubg's stdout; its own chatter goes to /dev/null.
 
-Every play is cubeless (money game, centered cube, no Jacoby rule, so gammons count). Each
+In a cubeless game every play is cubeless (money game, centered cube, no Jacoby rule, so gammons
+count). With the doubling cube (money play, matches) gnubg knows the cube, the Jacoby and beaver
+rules, the match length, score and Crawford game: its plays are cubeful and its cube decisions are
+its own (`cfevaluate`: no double / double-take / double-pass equities and the proper action). Each
 answer has a deadline: a dead, missing or stuck gnubg raises `GnubgError` with one line, never
 hangs. `close()` (or garbage collection, or interpreter exit) ends the process.
 
@@ -33,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from games import Game, State, Turn
-from games.agent import AgentSpecError, Evaluation, TurnAgent, check_options
+from games.agent import AgentSpecError, Evaluation, TurnAgent, check_options, cube_action_named, is_cube_decision
 from games.backgammon import PASS, BackgammonState, encode_position_id
 
 SCRIPT = Path(__file__).with_name("gnubg_script.py")
@@ -63,6 +66,33 @@ def find_gnubg() -> str | None:
 def eval_context(ply: int = 0, noise: float = 0.0) -> dict[str, Any]:
     """A cubeless gnubg evaluation context: `ply` plies (pruning above 0), deterministic noise."""
     return {"cubeful": 0, "plies": ply, "deterministic": 1, "prune": int(ply > 0), "noise": float(noise)}
+
+
+def cube_info(state: BackgammonState) -> dict[str, Any] | None:
+    """gnubg's cube-info of a cube or match state for its player on roll (our players are gnubg's); None if cubeless."""
+    game = state.game
+    if not (getattr(game, "cube", None) or getattr(game, "match_length", 0)):
+        return None
+    owner = state.cube_owner
+    return {
+        "cube": state.cube_value,
+        "cubeowner": -1 if owner is None else owner,
+        "move": state.turn,
+        "matchto": game.match_length,
+        "score": list(state.score),
+        "crawford": int(state.crawford),
+        "jacoby": int(game.jacoby),
+        "beavers": int(game.beavers),
+        "bgv": 0,
+    }
+
+
+def gnubg_cube_words(text: str) -> tuple[bool, str]:
+    """(double?, reply) from gnubg's proper cube action ('Double, take', 'Too good to redouble, pass', ...)."""
+    t = text.strip().lower()
+    double = t.startswith(("double", "redouble", "optional"))
+    reply = "beaver" if "beaver" in t else "drop" if "pass" in t else "take"
+    return double, reply
 
 
 def gnubg_board(state: BackgammonState) -> list[list[int]]:
@@ -190,9 +220,18 @@ class Gnubg:
 
     # -- requests -------------------------------------------------------------------------------
 
-    def best_move(self, board: list[list[int]], dice: tuple[int, int], ec: dict[str, Any]) -> list[int]:
+    def best_move(
+        self, board: list[list[int]], dice: tuple[int, int], ec: dict[str, Any], ci: dict[str, Any] | None = None
+    ) -> list[int]:
         """gnubg's move tuple (from, to, ...; 1-based, bar 25, off 0) for the side on roll; [] when it cannot move."""
-        return self.request({"op": "best", "board": board, "dice": list(dice), "ec": ec})["move"]
+        req: dict[str, Any] = {"op": "best", "board": board, "dice": list(dice), "ec": ec}
+        if ci is not None:
+            req["ci"] = ci
+        return self.request(req)["move"]
+
+    def cube(self, board: list[list[int]], ci: dict[str, Any], ec: dict[str, Any]) -> dict[str, Any]:
+        """gnubg's cube analysis for the side on roll: {"cube": [optimal, no double, take, drop], "action", "mwc"?}."""
+        return self.request({"op": "cube", "board": board, "ci": ci, "ec": ec})
 
     def legal_plays(
         self, items: list[tuple[str, int, int]], timeout: float | None = None
@@ -244,6 +283,20 @@ class Gnubg:
         return self.request({"op": "eval", "boards": boards, "ec": ec})["equity"]
 
 
+def game_over(state: State) -> bool:
+    """Whether a play ended the game: a terminal state, or (in a match) the next game's opening."""
+    return state.is_terminal() or getattr(state, "game_result", None) is not None
+
+
+def game_points(state: State, player: int) -> float:
+    """`player`'s points of a game that is over at `state` (cubeless units: 1, 2 or 3; negative for a loss)."""
+    result = getattr(state, "game_result", None)
+    if result is None:
+        return float(state.returns()[player])
+    points = result.points / result.cube_value
+    return points if result.winner == player else -points
+
+
 def _turn_start(state: BackgammonState) -> bool:
     """Whether the mover has the whole roll still to play (gnubg's hint needs a roll, not a half-played one)."""
     dice = state.dice
@@ -269,7 +322,7 @@ def play_from_move(state: BackgammonState, move: list[int]) -> tuple[int, ...]:
             op[25] += 1
     target = (tuple(me), tuple(op)) if mover == 0 else (tuple(op), tuple(me))
     for t in plays:
-        if t.afterstate.boards == target:
+        if t.afterstate.boards == target or (me[0] == 15 and game_over(t.afterstate)):
             return t.actions
     raise GnubgError(
         f"gnubg's move {move} is not a legal play in {state.position_id()} with dice {state.dice} by our rules"
@@ -307,16 +360,45 @@ class GnubgAgent(TurnAgent):
             return (PASS,)
         dice = state.dice
         if len(dice) == 4 or (len(dice) == 2 and dice[0] != dice[1]):  # a turn start
-            move = self.gnubg.best_move(gnubg_board(state), (dice[0], dice[-1]), self.ec)
+            ci = cube_info(state)
+            ec = self.ec if ci is None else {**self.ec, "cubeful": 1}
+            move = self.gnubg.best_move(gnubg_board(state), (dice[0], dice[-1]), ec, ci)
             return play_from_move(state, move)
         # Mid-turn (a turn someone else began): rank our remaining plays by gnubg's evaluation.
         plays = state.plays()
-        wins = [t for t in plays if t.afterstate.is_terminal()]
+        wins = [t for t in plays if game_over(t.afterstate)]
         if wins:
-            return max(wins, key=lambda t: t.afterstate.points()).actions
+            return max(wins, key=lambda t: game_points(t.afterstate, state.current_player)).actions
         equities = self.gnubg.equities([gnubg_board(t.afterstate) for t in plays], self.ec)
         best = min(range(len(plays)), key=lambda i: equities[i])  # equities are for the opponent, on roll next
         return plays[best].actions
+
+    def cube_analysis(self, state: BackgammonState) -> dict[str, Any]:
+        """gnubg's cube analysis at a cube decision, for the player on roll (cubeful, at this agent's plies)."""
+        return self.gnubg.cube(gnubg_board(state), cube_info(state), {**self.ec, "cubeful": 1})
+
+    def cube_action(self, state: State) -> int:
+        """gnubg's own cube action: double or roll; take, drop or beaver (a beaver only where legal)."""
+        double, reply = gnubg_cube_words(self.cube_analysis(state)["action"])  # type: ignore[arg-type]
+        if state.cube_decision == "double":
+            return cube_action_named(state, "double" if double else "roll")
+        legal = {state.action_to_string(a) for a in state.legal_actions()}
+        return cube_action_named(state, reply if reply in legal else "take")
+
+    def _cube_evaluation(self, state: BackgammonState) -> Evaluation:
+        """Evaluation at a cube decision: gnubg's equities (points, the cube included; or MWC) and its words."""
+        answer = self.cube_analysis(state)
+        _, nd, dt, dp = answer["mwc"] if "mwc" in answer else [v * state.cube_value for v in answer["cube"]]
+        units = "mwc" if "mwc" in answer else "points"
+        double, reply = gnubg_cube_words(answer["action"])
+        word = ("double" if double else "roll") if state.cube_decision == "double" else reply
+        best = (min(dt, dp) if double else nd) if state.cube_decision == "double" else min(dt, dp)
+        value = 2 * best - 1 if units == "mwc" else best
+        value = value if state.current_player == state.turn else -value
+        legal = {state.action_to_string(a): a for a in state.legal_actions()}
+        top = ((legal.get(word, legal.get("take", state.legal_actions()[0])), value),)
+        cube = {"no double": nd, "double, take": dt, "double, drop": dp}
+        return Evaluation(value, top, unit="equity", cube=cube, cube_units=units, cube_decision=answer["action"].lower())
 
     def play_equities(self, states: list[BackgammonState]) -> list[list[tuple[Turn, float]]]:
         """For each state, every distinct play with its cubeless equity for the mover, in `plays()` order.
@@ -331,12 +413,12 @@ class GnubgAgent(TurnAgent):
         boards, where = [], []
         for j, plays in enumerate(all_plays):
             for i, t in enumerate(plays):
-                if not t.afterstate.is_terminal():
+                if not game_over(t.afterstate):
                     boards.append(gnubg_board(t.afterstate))
                     where.append((j, i))
         eqs = self.gnubg.equities(boards, self.ec) if boards else []
         values = [
-            [float(t.afterstate.returns()[s.current_player]) for t in plays]
+            [game_points(t.afterstate, s.current_player) if game_over(t.afterstate) else 0.0 for t in plays]
             for s, plays in zip(states, all_plays, strict=True)
         ]
         for (j, i), e in zip(where, eqs, strict=True):
@@ -354,8 +436,8 @@ class GnubgAgent(TurnAgent):
             scored = []
             for t in plays:
                 after = t.afterstate
-                if after.is_terminal() or t.actions == (PASS,):
-                    value = float(after.returns()[mover]) if after.is_terminal() else None
+                if game_over(after) or t.actions == (PASS,):
+                    value = game_points(after, mover) if game_over(after) else None
                 else:
                     value = hints.get(encode_position_id(after.boards[mover], after.boards[1 - mover]))
                 if value is None:  # a pass, or a play gnubg did not list: ask for its afterstate
@@ -370,8 +452,15 @@ class GnubgAgent(TurnAgent):
 
     def evaluate_many(self, states: Sequence[State]) -> list[Evaluation | None]:
         """`evaluate` of every state, in one gnubg request."""
-        ok = [i for i, s in enumerate(states) if isinstance(s, BackgammonState) and s.current_player in (0, 1)]
         out: list[Evaluation | None] = [None] * len(states)
+        for i, s in enumerate(states):
+            if is_cube_decision(s):
+                out[i] = self._cube_evaluation(s)  # type: ignore[arg-type]
+        ok = [
+            i
+            for i, s in enumerate(states)
+            if isinstance(s, BackgammonState) and s.current_player in (0, 1) and not is_cube_decision(s)
+        ]
         for i, scored in zip(ok, self.play_equities([states[i] for i in ok]), strict=True):  # type: ignore[misc]
             ranked = sorted(scored, key=lambda tv: -tv[1])
             turns = tuple((tuple(t.actions), v) for t, v in ranked)

@@ -4,7 +4,9 @@ It is not imported by selfplay: `selfplay.gnubg.Gnubg` starts gnubg with it and 
 JSON lines. Requests arrive on stdin; each answer is one JSON line on a private copy of the
 original stdout after the marker `@selfplay@ `, while gnubg's own chatter (banners, boards) goes to /dev/null. Requests:
   {"op": "ping"}                                        -> {"ok": true}
-  {"op": "best", "board": B, "dice": [d1, d2], "ec": EC} -> {"move": [from, to, ...]} (1-based, bar 25, off 0)
+  {"op": "best", "board": B, "dice": [d1, d2], "ec": EC[, "ci": CI]} -> {"move": [from, to, ...]} (1-based, bar 25, off 0)
+  {"op": "cube", "board": B, "ci": CI, "ec": EC}         -> {"cube": [optimal, no double, double/take, double/drop],
+                                                             "action": gnubg's text, "mwc": the same four as MWC (matches)}
   {"op": "moves", "items": [[pid, d1, d2], ...]}        -> {"moves": [[[text, after_pid], ...], ...]}
   {"op": "board", "pid": pid}                          -> {"board": B} (gnubg's reading of a Position ID)
   {"op": "eval", "boards": [B, ...], "ec": EC}          -> {"equity": [e, ...]} (cubeless, for the side on roll)
@@ -12,7 +14,8 @@ original stdout after the marker `@selfplay@ `, while gnubg's own chatter (banne
   {"op": "hints", "items": [[pid, d1, d2], ...]}        -> {"hints": [[[after_pid, equity], ...], ...]} (0-ply hint)
   {"op": "quit"}
 B is gnubg's board: [opponent's 25, on-roll's 25], each point 1..24 then the bar, own frame.
-EC is an evaluation context dict (cubeful, plies, deterministic, prune, noise).
+EC is an evaluation context dict (cubeful, plies, deterministic, prune, noise). CI is a cube-info dict
+(cube, cubeowner -1/0/1, move, matchto, score, crawford, jacoby, beavers, bgv); default: money, centred, no Jacoby.
 Errors come back as {"error": "..."}.
 """
 
@@ -46,6 +49,15 @@ for _c in (
 gnubg.command("new session")
 gnubg.command("new game")
 _cubeinfo = gnubg.cubeinfo(1, -1, 0, 0)  # money game, centered cube, no Jacoby: gammons count
+
+
+def _ci(ci):
+    """A cube-info dict for gnubg (the module default when None): tuples where gnubg wants them."""
+    if ci is None:
+        return _cubeinfo
+    out = dict(ci)
+    out["score"] = tuple(out.get("score", (0, 0)))
+    return out
 
 
 def _after(board, pairs):
@@ -144,8 +156,16 @@ def _handle(req):
         return {"ok": True}
     if op == "best":
         board = (tuple(req["board"][0]), tuple(req["board"][1]))
-        move = gnubg.findbestmove(board, _cubeinfo, req["ec"], tuple(req["dice"]))
+        move = gnubg.findbestmove(board, _ci(req.get("ci")), req["ec"], tuple(req["dice"]))
         return {"move": list(move)}
+    if op == "cube":
+        board = (tuple(req["board"][0]), tuple(req["board"][1]))
+        ci = _ci(req["ci"])
+        r = gnubg.cfevaluate(board, ci, req["ec"])
+        out = {"cube": [float(x) for x in r[:4]], "action": r[5]}
+        if ci["matchto"]:
+            out["mwc"] = [float(gnubg.eq2mwc(float(x), ci)) for x in r[:4]]
+        return out
     if op == "board":
         return {"board": [list(side) for side in gnubg.positionfromid(req["pid"])]}
     if op == "moves":

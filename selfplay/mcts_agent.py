@@ -10,7 +10,7 @@ from __future__ import annotations
 import random
 
 from games import Game, State
-from games.agent import Agent, AgentSpecError, Evaluation, check_options
+from games.agent import Agent, AgentSpecError, Evaluation, check_options, is_cube_decision
 from mcts import MCTSConfig, RolloutEvaluator, SearchResult, Tree, search
 
 OPTIONS: dict[str, type] = {"sims": int, "c": float, "rollouts": int, "reuse": int, "solver": int}
@@ -69,6 +69,8 @@ class MCTSAgent(Agent):
 
     def act(self, state: State) -> int:
         """The most visited action after a search from `state`."""
+        if is_cube_decision(state):  # cube decisions: the simple policy (the search has no cube model)
+            return self.cube_action(state)
         return self._search(state).select_action(0.0)
 
     def policy(self, state: State) -> dict[int, float]:

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from games import Game, State
-from games.agent import Agent, AgentSpecError, Evaluation, check_options
+from games.agent import Agent, AgentSpecError, Evaluation, check_options, cubeless_only
 from mcts import MCTSConfig, search
 from training import checkpoints
 from training.alphazero.config import NetConfig
@@ -45,6 +45,11 @@ class AZAgent(Agent):
         self.evaluator = NetEvaluator(net, "cpu", cache_size=100_000)
         self.config = MCTSConfig(num_simulations=max(sims, 1), selection="puct", c_puct=c_puct) if sims else None
         self.tree: Any = None
+
+    @classmethod
+    def unsupported(cls, game: Game) -> str | None:
+        """Refuses games with the doubling cube: the network has no cube model (see games.agent.cubeless_only)."""
+        return super().unsupported(game) or cubeless_only(game)
 
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> AZAgent:

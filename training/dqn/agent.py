@@ -8,7 +8,7 @@ from pathlib import Path
 import torch
 
 from games import Game, State
-from games.agent import Agent, Evaluation, check_options
+from games.agent import Agent, Evaluation, check_options, cubeless_only
 from training import checkpoints
 from training.deeprl import encode, masked_argmax
 from training.dqn.net import QNet, make_qnet
@@ -40,6 +40,11 @@ class DQNAgent(Agent):
         torch_threads(1)  # one position at a time: more threads only add contention
         self.game, self.net = game, net
         self.rng = random.Random(seed)
+
+    @classmethod
+    def unsupported(cls, game: Game) -> str | None:
+        """Refuses games with the doubling cube: the network has no cube model (see games.agent.cubeless_only)."""
+        return super().unsupported(game) or cubeless_only(game)
 
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> DQNAgent:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import random
 
 from games import Game, State
-from games.agent import Agent, Evaluation, check_options
+from games.agent import Agent, Evaluation, check_options, cubeless_only
 from training.tabular.table import Table, load_table
 
 TIE = 1e-9  # values this close to the best count as tied
@@ -21,6 +21,11 @@ class TabularAgent(Agent):
         self.rng = random.Random(seed)
         self.spec = f"tabular:{table.path}"
         self.checkpoint_path = table.path
+
+    @classmethod
+    def unsupported(cls, game: Game) -> str | None:
+        """Refuses games with the doubling cube: the table has no cube model (see games.agent.cubeless_only)."""
+        return super().unsupported(game) or cubeless_only(game)
 
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> TabularAgent:

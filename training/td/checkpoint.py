@@ -11,6 +11,7 @@ from typing import Any
 import torch
 
 from games import Game
+from games import make as make_game
 from training import checkpoints
 from training.td.config import TDConfig
 from training.td.heads import Head
@@ -63,14 +64,38 @@ def load_checkpoint(path: str | Path, game: Game) -> tuple[TDNetwork, Head, TDCo
         raise checkpoints.CheckpointError(
             f"{path} uses observation encoding {payload.get('encoding')}, this code reads {ENCODING}"
         )
-    head = Head(cfg.outputs, game.max_payoff)
-    net = TDNetwork(input_size(game), cfg.hidden, head.n, cfg.activation)
+    trained = _trained_game(path, game, payload.get("game_options") or {})
+    head = Head(cfg.outputs, trained.max_payoff)
+    net = TDNetwork(input_size(trained), cfg.hidden, head.n, cfg.activation)
     try:
         net.load_state_dict(payload["model"])
     except (RuntimeError, KeyError, TypeError) as e:
         first = str(e).strip().splitlines()[0]
         raise checkpoints.CheckpointError(f"{path}: network does not fit {game.name} {net.sizes} ({first})") from None
     return net, head, cfg, payload
+
+
+def _is_cube_game(game: Game) -> bool:
+    return bool(getattr(game, "cube", None) or getattr(game, "match_length", 0))
+
+
+def _trained_game(path: str | Path, game: Game, options: dict[str, Any]) -> Game:
+    """The game the network was trained on: `game` itself, or its cubeless form when `game` has the cube.
+
+    A cubeless network plays the cube game of the same scoring: it reads the observation's cubeless
+    part (the first units) and its outputs stay cubeless; the cube decisions are training/td/cube.py's.
+    """
+    if not _is_cube_game(game) or options == game.options:
+        return game
+    try:
+        trained = make_game(game.name, **options)
+    except (TypeError, ValueError) as e:
+        raise checkpoints.CheckpointError(f"{path}: bad game options {options} ({e})") from None
+    if _is_cube_game(trained) or trained.options.get("scoring") != game.options.get("scoring"):
+        raise checkpoints.CheckpointError(
+            f"{path} was trained for {trained!r}; it plays that game or its cube games, not {game!r}"
+        )
+    return trained
 
 
 def export_network(src: str | Path, dest: str | Path, game: Game) -> Path:

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from games import TERMINAL, State, Turn
+from games.agent import cube_action_named
 from training.td.heads import Head
 from training.td.network import TDNetwork
 
@@ -27,13 +28,34 @@ def evaluate_afterstates(net: TDNetwork, head: Head, ts: Sequence[Turn], mover: 
     return evaluate_states(net, head, [t.afterstate for t in ts], mover)
 
 
+def game_over_payoff(state: State, player: int) -> float | None:
+    """`player`'s payoff of a finished game, in the game's cubeless units; None while the game goes on.
+
+    With the doubling cube a game ends at a terminal state or, within a match, at the next game's
+    opening (`state.game_result` set); its payoff is the points won over the cube value (1, 2, 3).
+    """
+    result = getattr(state, "game_result", None)
+    if result is not None:
+        points = result.points / result.cube_value
+        return points if result.winner == player else -points
+    if state.current_player == TERMINAL:
+        return state.returns()[player]
+    return None
+
+
 def evaluate_states(net: TDNetwork, head: Head, states: Sequence[State], mover: int) -> tuple[np.ndarray, list]:
-    """(equity [N] for `mover`, activations) of states `mover` has just made; exact at terminal ones."""
-    acts = net.forward_np(encode(states, mover))
+    """(equity [N] for `mover`, activations) of states `mover` has just made; exact at finished games.
+
+    A network trained on the cubeless game reads the first units of a cube game's observation (its
+    cubeless part: docs/backgammon.md), so the same network plays money games and matches.
+    """
+    x = encode(states, mover)
+    acts = net.forward_np(x[:, : net.sizes[0]] if x.shape[1] != net.sizes[0] else x)
     eq = head.equity(acts[-1])
     for i, s in enumerate(states):
-        if s.current_player == TERMINAL:
-            eq[i] = head.terminal_equity(s.returns()[mover])
+        payoff = game_over_payoff(s, mover)
+        if payoff is not None:
+            eq[i] = head.terminal_equity(payoff)
     return eq, acts
 
 
@@ -42,10 +64,19 @@ def reply_equity(net: TDNetwork, head: Head, node: State, mover: int) -> float:
     return _replies_equity(net, head, [(1.0, node)], mover)
 
 
+def past_cube(state: State) -> State:
+    """The state itself, or past a 'roll or double' decision by rolling (1-ply lookahead is cubeless)."""
+    if getattr(state, "cube_decision", None) == "double":
+        return state.apply(cube_action_named(state, "roll"))
+    return state
+
+
 def lookahead_equity(net: TDNetwork, head: Head, after: State, mover: int) -> float:
     """1-ply: the afterstate's equity for `mover`, averaging the chance outcomes of the opponent's best reply."""
-    if after.is_terminal():
-        return head.terminal_equity(after.returns()[mover])
+    payoff = game_over_payoff(after, mover)
+    if payoff is not None:
+        return head.terminal_equity(payoff)
+    after = past_cube(after)
     if after.is_chance():
         return _replies_equity(net, head, [(p, after.apply(o)) for o, p in after.chance_outcomes()], mover)
     return reply_equity(net, head, after, mover)
@@ -56,8 +87,9 @@ def _replies_equity(net: TDNetwork, head: Head, nodes: Sequence[tuple[float, Sta
     total = 0.0
     groups: dict[int, list] = {}  # deciding player -> [(p, first row, end row)], afterstates
     for p, node in nodes:
-        if node.is_terminal():
-            total += p * head.terminal_equity(node.returns()[mover])
+        payoff = game_over_payoff(node, mover)
+        if payoff is not None:
+            total += p * head.terminal_equity(payoff)
             continue
         spans, states = groups.setdefault(node.current_player, ([], []))
         ts = afterstates(node)

@@ -398,7 +398,9 @@ class GnubgAgent(TurnAgent):
         legal = {state.action_to_string(a): a for a in state.legal_actions()}
         top = ((legal.get(word, legal.get("take", state.legal_actions()[0])), value),)
         cube = {"no double": nd, "double, take": dt, "double, drop": dp}
-        return Evaluation(value, top, unit="equity", cube=cube, cube_units=units, cube_decision=answer["action"].lower())
+        return Evaluation(
+            value, top, unit="equity", cube=cube, cube_units=units, cube_decision=answer["action"].lower()
+        )
 
     def play_equities(self, states: list[BackgammonState]) -> list[list[tuple[Turn, float]]]:
         """For each state, every distinct play with its cubeless equity for the mover, in `plays()` order.

@@ -33,12 +33,13 @@ DEFAULT_OPPONENTS: dict[str, tuple[str, ...]] = {
 
 HELP = """commands:
   <move>      a move in the game's notation (a whole turn, or its first part)
+              with the doubling cube, before rolling: roll or double; when doubled: take or drop (beaver)
   moves       list the legal moves
   hint        the agent's suggestion, with its evaluation
   undo        take back the last full turn of each side
   save FILE   write the game so far to FILE
   (after the game: analyze, to score every move with a strong agent)
-  resign      give up this game
+  resign      give up this game (in a match: the match)
   quit        leave (also Ctrl-D / Ctrl-C)
   help        this text"""
 
@@ -187,10 +188,26 @@ class PlaySession:
         return f"{who} ({detail})" if detail else who
 
     def step(self, action: int) -> None:
-        """Apply one action or outcome and remember it."""
+        """Apply one action or outcome and remember it; announce a game of a match that ends with it."""
+        before = self.state
         self.state = self.state.apply(action)
         self.steps.append(action)
         self.board_fresh = False
+        if not self.state.is_terminal() and getattr(self.state, "game_number", 0) != getattr(before, "game_number", 0):
+            self.announce_game(self.state)
+
+    def announce_game(self, state: State) -> None:
+        """A match's game is over (`state` is the next game's opening): who won how many points, the score."""
+        result = getattr(state, "game_result", None)
+        names = [s.name for s in self.seats]
+        if result is not None:
+            pts = f"{result.points} point{'s' if result.points != 1 else ''}"
+            how = "the opponent dropped" if result.kind == "drop" else result.kind
+            self.say(self._bold(f"game {state.game_number} over: {names[result.winner]} wins {pts} ({how})"))
+        score = getattr(state, "score", (0, 0))
+        crawford = " — the Crawford game (no doubling)" if getattr(state, "crawford", False) else ""
+        self.say(f"match to {getattr(state, 'match_length', 0)}: {names[0]} {score[0]}, {names[1]} {score[1]}; "
+                 f"game {state.game_number + 1} begins{crawford}")  # fmt: skip
 
     def chance_step(self) -> None:
         """Roll (or, with --manual-dice, ask for) the chance outcome."""
@@ -256,6 +273,9 @@ class PlaySession:
         while self.state.current_player == player and not self.state.is_terminal():
             partial = len(self.steps) - self.turn_starts[-1]
             prompt = f"{seat.name} to move" + (" (continue)" if partial else "") + "> "
+            if getattr(self.state, "cube_decision", None) is not None:  # the words the cube decision takes
+                words = " or ".join(self.state.action_to_string(a) for a in self.state.legal_actions())
+                prompt = f"{seat.name}: {words}> "
             line = self.ask(prompt)
             if not line:
                 continue
@@ -266,7 +286,8 @@ class PlaySession:
             elif word == "quit":
                 raise Quit
             elif word == "resign":
-                self.result_note = f"{seat.name} resigns; {self.seats[1 - player].name} wins"
+                what = " the match" if getattr(self.state, "match_length", 0) else ""
+                self.result_note = f"{seat.name} resigns{what}; {self.seats[1 - player].name} wins"
                 raise Resign
             elif word == "moves":
                 self.list_moves()
@@ -332,6 +353,9 @@ class PlaySession:
             self.say("no agent to ask for a hint in a game between two humans")
             return
         info = agent.evaluate(self.state)
+        if getattr(self.state, "cube_decision", None) is not None:
+            self.cube_hint(agent, info)
+            return
         if info is not None and info.turns:
             ranked: dict[str, float] = {}
             for actions, score in info.turns:  # best first; one line per distinct move text
@@ -347,6 +371,24 @@ class PlaySession:
             actions.append(a)
             state = state.apply(a)
         self.say(f"hint: {self.state.turn_to_string(actions)}{evaluation}")
+
+    def cube_hint(self, agent: Agent, info: object) -> None:
+        """The hint at a cube decision: the agent's cube equities and proper action, else its choice."""
+        cube = getattr(info, "cube", None)
+        if cube:
+            units = getattr(info, "cube_units", "") or "equity"
+            unit = {"points": "points, cubeful", "mwc": "match-winning chance"}.get(units, units)
+            self.say(f"hint ({unit}, from the doubler's side):")
+            for key, value in cube.items():
+                shown = f"{100 * value:.1f}%" if units == "mwc" else f"{value:+.3f}"
+                self.say(f"  {key:<16} {shown}")
+            decision = getattr(info, "cube_decision", "")
+            if decision:
+                self.say(f"  proper cube action: {decision}")
+            self.say(f"  {agent.spec or agent.name} plays: {self.state.action_to_string(agent.act(self.state))}")
+            return
+        word = self.state.action_to_string(agent.act(self.state))
+        self.say(f"hint: {word} ({agent.spec or agent.name} gives no cube equities)")
 
     def undo(self) -> bool:
         """Take back this turn's moves, or else the human's last decision and everything after it; True if taken back.

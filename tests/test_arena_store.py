@@ -103,3 +103,71 @@ def test_a_newer_schema_is_refused(tmp_path):
     conn.close()
     with pytest.raises(StoreError, match="schema version 99"):
         Store(path)
+
+
+def _v2_database(path):
+    """A database as schema v2 left it: the v1 and v2 migrations and one cubeless game row."""
+    from selfplay.arena.store import APPLICATION, MIGRATIONS
+
+    conn = sqlite3.connect(path)
+    for v in (1, 2):
+        for sql in MIGRATIONS[v]:
+            conn.execute(sql)
+    conn.execute("INSERT INTO meta VALUES ('application', ?)", (APPLICATION,))
+    conn.execute("INSERT INTO meta VALUES ('schema_version', '2')")
+    conn.execute(
+        "INSERT INTO games (game, run, pairing, game_index, pair, agent0, agent1, seed, opening, moves, actions,"
+        " players, move_seconds, payoff0, payoff1, result, forfeit, forfeit_kind, started, finished) VALUES"
+        " ('backgammon', 'r', 0, 0, 0, 'pubeval', 'random', 5, '[]', '[\"3-1\"]', '[2]', '[-1]', '[]', 2.0, -2.0,"
+        " '1-0', NULL, NULL, '2026-12-01T00:00:00', '2026-12-01T00:01:00')"
+    )
+    conn.commit()
+    conn.close()
+
+
+def test_a_v2_database_is_migrated_to_v3_without_losing_a_game(tmp_path):
+    path = tmp_path / "old.sqlite"
+    _v2_database(path)
+    with Store(path, readonly=True) as store:  # read-only: read as it is, the new columns as NULL
+        (old,) = store.games()
+        assert store.version == 2 and old.game_options is None and old.cube_value is None
+    with Store(path) as store:  # opened for writing: migrated in place
+        assert store.version == SCHEMA_VERSION == 3
+        (g,) = store.games(game="backgammon")
+        assert (g.agents, g.payoffs, g.actions, g.seed, g.result) == (("pubeval", "random"), (2.0, -2.0), [2], 5, "1-0")
+        assert g.game_options is None and g.final_score is None  # a v2 row was played with the default options
+    conn = sqlite3.connect(path)
+    assert dict(conn.execute("SELECT key, value FROM meta"))["schema_version"] == "3"
+
+
+def test_an_older_reader_is_refused_by_a_v3_file_with_one_line(tmp_path):
+    # what a v2 selfplay sees: its SCHEMA_VERSION is 2, the file says 3
+    path = tmp_path / "a.sqlite"
+    Store(path).close()
+    import selfplay.arena.store as store_module
+
+    saved = store_module.SCHEMA_VERSION
+    store_module.SCHEMA_VERSION = 2
+    try:
+        with pytest.raises(StoreError, match="has schema version 3; this selfplay reads up to 2"):
+            Store(path)
+    finally:
+        store_module.SCHEMA_VERSION = saved
+
+
+def test_a_cube_game_keeps_its_spec_options_final_cube_and_score(tmp_path):
+    from games.spec import make_game
+
+    money = make_game("backgammon,cube=money,beavers=false")
+    cubeless = games.make("backgammon")
+    with Store(tmp_path / "a.sqlite") as store:
+        for g, seed in ((money, 1), (cubeless, 2)):
+            store.record(play_game(g, (RandomAgent(1), RandomAgent(2)), seed=seed))
+    with Store(tmp_path / "a.sqlite") as store:
+        assert store.game_names() == ["backgammon", "backgammon,cube=money,jacoby=true,beavers=false"]
+        (m,) = store.games(game="backgammon,cube=money,jacoby=true,beavers=false")
+        (c,) = store.games(game="backgammon")
+    assert m.game_options == {"scoring": "gammons", "cube": "money", "jacoby": True, "beavers": False}
+    assert m.cube_value == 1 and m.final_score == (0, 0)  # random agents never double (the simple cube policy)
+    assert abs(m.payoffs[0]) in (1.0, 2.0, 3.0)
+    assert c.game_options == {"scoring": "gammons"}

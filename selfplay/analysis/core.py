@@ -178,6 +178,7 @@ class Analysis:
     luck_agent: str | None = None
     result: str = ""
     source: str = ""
+    notes: list[str] = field(default_factory=list)  # e.g. cube decisions skipped (the agent gave no cube equities)
 
     def summary(self) -> dict[str, Any]:
         """Per player: moves, unforced, errors by class, total and average loss (per unforced move), luck."""
@@ -253,6 +254,7 @@ def analyse(
     scale = 0.5 / game.max_payoff if out.unit == "win probability" else 1.0  # a value difference in the unit
     pending_luck: float | None = None
     pending_roller = -1
+    skipped_cube = 0
     ply = 0
     final = start
     first = True
@@ -264,7 +266,14 @@ def analyse(
             continue
         candidates = games.turns(turn_start, distinct=True)
         mover = turn_start.current_player
-        values = score_turns(agent, turn_start, candidates)
+        if getattr(turn_start, "cube_decision", None) is not None:
+            cube_values = score_cube(agent, turn_start, candidates)
+            if cube_values is None:
+                skipped_cube += 1
+                continue
+            values = cube_values
+        else:
+            values = score_turns(agent, turn_start, candidates)
         if first:  # the curve starts at the first decision (after the opening roll, as gnubg's does)
             out.start_value0 = in_unit(game, max(values) if mover == 0 else -max(values))
             first = False
@@ -300,7 +309,30 @@ def analyse(
         if progress is not None:
             progress(1)
     out.result = final.result_text() if final.is_terminal() else ""
+    if skipped_cube:
+        out.notes.append(f"{skipped_cube} cube decision{'s' if skipped_cube != 1 else ''} not analysed: "
+                         f"{out.agent} gives no cube equities (td and gnubg agents do)")  # fmt: skip
     return out
+
+
+def score_cube(agent: Agent, state: State, candidates: Sequence[games.Turn]) -> list[float] | None:
+    """Each cube action's value for the mover of a cube decision, from the agent's cube equities; None without them.
+
+    `Evaluation.cube` is from the doubler's view: no double -> "no double"; double -> the better of
+    "double, take" and "double, drop" for the taker (the lower for the doubler); at the take decision the
+    taker's take/drop (a beaver is valued as a take) are their negations. Match-winning chances p become
+    2p - 1, the match's payoff scale.
+    """
+    ev = agent.evaluate(state)
+    cube = getattr(ev, "cube", None) if ev is not None else None
+    needed = ("no double", "double, take", "double, drop")
+    if not cube or any(k not in cube for k in needed):
+        return None
+    e = {k: (2 * cube[k] - 1 if getattr(ev, "cube_units", "") == "mwc" else cube[k]) for k in needed}
+    doubler = {"roll": e["no double"], "double": min(e["double, take"], e["double, drop"])}
+    taker = {"take": -e["double, take"], "beaver": -e["double, take"], "drop": -e["double, drop"]}
+    table = doubler if state.cube_decision == "double" else taker
+    return [table[state.action_to_string(t.actions[0])] for t in candidates]
 
 
 def count_turns(start: State, actions: Sequence[int]) -> int:

@@ -6,8 +6,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import games
 from games import Game, State
+from games.spec import make_game
 
 
 @dataclass
@@ -57,7 +57,7 @@ def read_records(path: str | Path, game_name: str | None = None) -> list[GameRec
     if not text.strip():
         raise ValueError(f"{p} is empty: no game to analyse")
     name = game_name or sniff_game(text)
-    game = games.make(name)
+    game = make_game(name)
     try:
         records = game.parse_records(text)
     except ValueError as e:
@@ -80,6 +80,6 @@ def stored_record(db: str | Path, game_id: int) -> GameRecord:
         stored = store.game(game_id)
     if stored is None:
         raise ValueError(f"{db} has no game with id {game_id}")
-    game = games.make(stored.game)
+    game = make_game(stored.game)
     tags = {"Event": "arena", "Seed": str(stored.seed), "Result": stored.result}
     return GameRecord(game, game.initial_state(), list(stored.actions), tags, f"{db}, game {game_id}", stored.agents)

@@ -32,6 +32,7 @@ def format_text(analysis: Analysis) -> str:
         lines.append(f"{text}{m.move:<{width + 2}}{best:<{width + 2}}{loss}  {m.mark}".rstrip())
     if a.result:
         lines.append(f"result: {a.result}")
+    lines += [f"note: {n}" for n in a.notes]
     lines.append("")
     for row in a.summary()["players"]:
         errors = ", ".join(f"{row['errors'][name]} {name}" for name in MARKS)

@@ -6,22 +6,23 @@ import sys
 from typing import IO
 
 from games.agent import Agent
+from games.spec import game_spec
 from selfplay.analysis.core import Analysis, analyse, count_turns, uses_equity
 from selfplay.analysis.records import GameRecord
 
 
 def make_analysis_agent(game_name: str, spec: str | None, luck: bool = False, seed: int = 0) -> Agent:
     """The agent of `spec`, or the first default for the game that can be made (gnubg only where installed)."""
-    import games
+    from games.spec import make_game
     from selfplay.agents import AgentSpecError, make_agent
 
-    game = games.make(game_name)
+    game = make_game(game_name)
     if spec is not None:
         return make_agent(spec, game, seed=seed)
     from selfplay.analysis import default_agent_specs
 
     errors = []
-    for candidate in default_agent_specs(game_name, luck=luck):
+    for candidate in default_agent_specs(game.name, luck=luck):
         try:
             return make_agent(candidate, game, seed=seed)
         except (AgentSpecError, ValueError, OSError, RuntimeError, ImportError) as e:
@@ -39,11 +40,11 @@ def analyse_record(
 ) -> Analysis:
     """Analyse one game; agents are made here and closed afterwards."""
     game = record.game
-    agent = make_analysis_agent(game.name, agent_spec, seed=seed)
+    agent = make_analysis_agent(game_spec(game), agent_spec, seed=seed)
     luck_agent = None
     try:
         if uses_equity(game) and game.has_chance:
-            luck_agent = agent if luck_spec == "same" else make_analysis_agent(game.name, luck_spec, True, seed)
+            luck_agent = agent if luck_spec == "same" else make_analysis_agent(game_spec(game), luck_spec, True, seed)
         total = count_turns(record.start, record.actions)
         bar = None
         if progress and total:

@@ -105,8 +105,8 @@ def game_lines(game: MatGame, names: tuple[str, str], score: tuple[int, int], nu
     if end is not None:
         winner, points = end
         wins = f"Wins {points} point{'s' if points != 1 else ''}"
-        if line and 0 if winner == game.left else 1:  # gnubg: after the left column's drop, on its line
-            line, wins = line + wins, ""
+        if line and winner != game.left:  # gnubg: after the left column's drop, on its line
+            line, wins = line.ljust(34) + wins, ""
         if line:
             lines.append(line)
             line = ""

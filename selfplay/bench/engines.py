@@ -8,10 +8,10 @@ import statistics
 import time
 
 import games
-from games.spec import make_game
-from selfplay.commands.gamearg import GAME_METAVAR, game_help, game_type
 from games.base import sample_outcome
+from games.spec import make_game
 from selfplay.bench import batched
+from selfplay.commands.gamearg import GAME_METAVAR, game_help, game_type
 
 
 def random_play_rate(game: games.Game, seconds: float, seed: int) -> tuple[float, float]:

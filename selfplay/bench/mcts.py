@@ -18,10 +18,10 @@ import statistics
 import time
 
 import games
-from games.spec import make_game
-from selfplay.commands.gamearg import GAME_METAVAR, game_help, game_type
 from games.base import sample_outcome
+from games.spec import make_game
 from mcts import MCTSConfig, RolloutEvaluator, UniformEvaluator, search, search_batch
+from selfplay.commands.gamearg import GAME_METAVAR, game_help, game_type
 
 
 def start_state(game: games.Game, seed: int) -> games.State:

@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-import games
+from selfplay.commands.gamearg import add_game_argument
 from training.run import atomic_write
 
 
@@ -21,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the `analyze` sub-command."""
     p = sub.add_parser("analyze", help="score every move of a game with a strong agent; mark the errors")
     p.add_argument("file", nargs="?", help="a game record: tic-tac-toe text, checkers PDN, backgammon record")
-    p.add_argument("--game", choices=games.names(), default=None, help="the record's game (default: read from it)")
+    add_game_argument(p, what="the record's game (default: read from it)")
     p.add_argument("--db", default=None, help="an arena database to take the game from (with --game-id)")
     p.add_argument("--game-id", type=int, default=None, help="the stored game's id (selfplay arena export lists them)")
     p.add_argument(

@@ -21,7 +21,6 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-import games
 from games.spec import GameSpecError, canonical, game_spec, has_option, make_game, parse_game_spec
 from selfplay.arena import ratings
 from selfplay.arena.evaluate import Tally, play_scheduled

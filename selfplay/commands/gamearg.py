@@ -23,6 +23,21 @@ def game_type(text: str) -> str:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
+def name_only_game_type(learner: str):  # noqa: ANN201 - an argparse type
+    """A --game type for learners whose config names the game alone: options beyond the defaults are refused."""
+
+    def parse(text: str) -> str:
+        spec = game_type(text)
+        if "," in spec:
+            raise argparse.ArgumentTypeError(
+                f"train {learner} takes a game name only (its config records no game options), got {text!r}; "
+                f"games: {', '.join(games.names())}"
+            )
+        return spec
+
+    return parse
+
+
 def game_help(what: str = "the game") -> str:
     """Help text for a --game flag: what it names, the games, the option syntax."""
     return f"{what}: {', '.join(games.names())}, with options as NAME,key=value (e.g. backgammon,cube=money)"
@@ -33,8 +48,9 @@ def add_game_argument(
 ) -> None:
     """Add `--game NAME[,key=value,...]` to `p` (its value: the canonical spec string, or `default`)."""
     default_text = f" (default {default})" if default is not None else ""
-    p.add_argument("--game", type=game_type, default=default, required=required, metavar=GAME_METAVAR,
+    kind = kw.pop("type", game_type)
+    p.add_argument("--game", type=kind, default=default, required=required, metavar=GAME_METAVAR,
                    help=game_help(what) + default_text, **kw)  # fmt: skip
 
 
-__all__ = ["GAME_METAVAR", "add_game_argument", "game_help", "game_type"]
+__all__ = ["GAME_METAVAR", "add_game_argument", "game_help", "game_type", "name_only_game_type"]

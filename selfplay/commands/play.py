@@ -12,7 +12,9 @@ from selfplay.play import build_session, use_color
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `play` sub-command."""
     p = sub.add_parser("play", help="play a game in the terminal against an agent, a person, or watch two agents")
-    add_game_argument(p, required=True, what="the game (backgammon,cube=money: money play; backgammon,match=7: a match)")
+    add_game_argument(
+        p, required=True, what="the game (backgammon,cube=money: money play; backgammon,match=7: a match)"
+    )
     p.add_argument("--opponent", metavar="SPEC", help="agent spec, or 'human' (default: the strongest shipped agent)")
     p.add_argument("--you", default="first", help="first, second or random (default first)")
     p.add_argument("--seed", type=int, default=None, help="seed for dice and agents")

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 
 import games
+from games import State
 from games.spec import make_game
 from selfplay.commands.gamearg import add_game_argument
-from games import State
 
 
 def register(sub: argparse._SubParsersAction) -> None:

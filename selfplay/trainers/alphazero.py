@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-import games
+from selfplay.commands.gamearg import add_game_argument, name_only_game_type
 from training import config
 
 REPO = Path(__file__).resolve().parents[2]
@@ -41,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Self-play -> train -> evaluate iterations into --out; resumable with --resume.",
         epilog=f"Config precedence: {config.PRECEDENCE} (section fields: --set section.field=value).",
     )
-    p.add_argument("--game", default=None, choices=games.names(), help="game (default: the config's, else tictactoe)")
+    add_game_argument(p, type=name_only_game_type("alphazero"), what="game (default: the config's, else tictactoe)")
     p.add_argument("--out", required=True, help="run folder, e.g. runs/ttt")
     p.add_argument("--config", default=None, help="TOML config (default configs/alphazero-GAME.toml)")
     config.add_flags(p, AlphaZeroConfig, skip=("game", "device"))

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-import games
+from selfplay.commands.gamearg import add_game_argument, name_only_game_type
 from training import config
 
 REPO = Path(__file__).resolve().parents[2]
@@ -61,9 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             learner, help=text, description=f"{text}. Evaluated in the arena every eval_every games; resumable.",
             epilog=f"Config precedence: {config.PRECEDENCE}. Example: --set 'eval_opponents=[\"minimax\"]'.",
         )  # fmt: skip
-        p.add_argument(
-            "--game", default=None, choices=games.names(), help="game (default: the config's, else tictactoe)"
-        )
+        add_game_argument(p, type=name_only_game_type(learner), what="game (default: the config's, else tictactoe)")
         p.add_argument("--out", required=True, help="run folder, e.g. runs/" + learner + "-ttt")
         p.add_argument("--config", default=None, help=f"TOML config (default configs/{learner}-GAME.toml)")
         p.add_argument("--hidden", type=lambda s: [int(x) for x in s.split(",")], help="hidden widths, e.g. 128,128")

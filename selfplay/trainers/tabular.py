@@ -13,9 +13,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-import games
 from games import Game
+from games.spec import make_game
 from selfplay.agents import make_agent
+from selfplay.commands.gamearg import add_game_argument
 from training import config
 
 NAMED_OPPONENTS = ("random", "minimax", "self")
@@ -43,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Learn a table from played games and measure it exactly every --eval-every games.",
         epilog=f"Config precedence: {config.PRECEDENCE}.",
     )
-    p.add_argument("--game", default="tictactoe", choices=games.names(), help="game (default tictactoe)")
+    add_game_argument(p, default="tictactoe")
     p.add_argument(
         "--method",
         default=None,
@@ -86,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     from training.tabular.plots import plot_curves
     from training.tabular.table import save_table
 
-    game = games.make(args.game)
+    game = make_game(args.game)
     values = build_config(args)
     method_text = values.pop("method", TabularConfig.method)
     methods = list(METHODS) if method_text == "all" else [m.strip() for m in method_text.split(",") if m.strip()]

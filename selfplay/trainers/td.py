@@ -13,8 +13,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-import games
 from games import Game
+from games.spec import game_spec, make_game
+from selfplay.commands.gamearg import add_game_argument
 from training import config
 
 EPILOG = f"Config precedence: {config.PRECEDENCE}."
@@ -31,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Train a value network by TD(lambda) self-play; evaluate in the arena every eval_every games.",
         epilog=EPILOG + ' Example: --games 2000 --set \'eval_opponents=["minimax", "random"]\'.',
     )
-    p.add_argument("--game", default="backgammon", choices=games.names(), help="game (default backgammon)")
+    add_game_argument(p, default="backgammon")
     p.add_argument("--out", default=None, help="run folder (default runs/td-GAME)")
     p.add_argument("--config", help="TOML file of TDConfig fields (flags and --set override it)")
     p.add_argument("--hidden", type=lambda s: [int(x) for x in s.split(",")], help="hidden widths, e.g. 80 or 80,40")
@@ -51,7 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run_folder(args: argparse.Namespace) -> Path:
     """The run folder: --out, or runs/td-GAME."""
-    return Path(args.out or f"runs/td-{args.game}")
+    return Path(args.out or f"runs/td-{args.game.split(',')[0]}")
 
 
 def build_config(args: argparse.Namespace) -> dict[str, Any]:
@@ -71,7 +72,7 @@ def make_evaluator(game: Game, cfg: Any, out: Path, db: str | Path | None, progr
 
     ply = ",ply=1" if cfg.eval_ply else ""
     return ArenaEvaluator(
-        game.name, lambda path: f"td:{path}{ply}", db=db or out / "arena.sqlite", checkpoints=out / "checkpoints",
+        game_spec(game), lambda path: f"td:{path}{ply}", db=db or out / "arena.sqlite", checkpoints=out / "checkpoints",
         plot=out / "elo.png", title=f"{game.name}: TD run {out.name}", label=f"td network{ply and ', 1-ply'}",
         xlabel="games", progress=progress, backend=cfg.backend, ray_address=cfg.ray_address or None,
     )  # fmt: skip
@@ -88,13 +89,19 @@ def run(args: argparse.Namespace) -> int:
     from training.threads import single_threaded
 
     single_threaded()
-    game = games.make(args.game)
+    game = make_game(args.game)
     out = run_folder(args)
     RunFolder(out).check(args.resume)  # before anything is written
     cfg = TDConfig.from_dict(build_config(args))
     cfg.check()
     prepare_backend(cfg.backend, cfg.ray_address or None)
-    start = int(checkpoints.load(out / "latest.pt", kind=KIND, game=game.name)["step"]) if args.resume else 0
+    start = 0
+    if args.resume:
+        latest = checkpoints.load(out / "latest.pt", kind=KIND, game=game.name)
+        if dict(latest.get("game_options") or {}) != dict(game.options):
+            raise ValueError(f"the run in {out} is for {game.name} with options {latest.get('game_options')}, "
+                             f"not --game {args.game}")  # fmt: skip
+        start = int(latest["step"])
     bar = tqdm(total=cfg.games, initial=min(start, cfg.games), disable=args.no_progress, unit="game", smoothing=0.05)
     keys = [f"{label(s)}_score" for s in cfg.eval_opponents]
 

@@ -1,0 +1,139 @@
+"""`selfplay arena export --mat`: backgammon matches and money sessions as gnubg .mat text, read back by gnubg."""
+
+import random
+import re
+import subprocess
+
+import pytest
+
+from games.agent import Agent
+from games.backgammon import Backgammon
+from games.spec import make_game
+from selfplay.arena.mat import MatGame, mat_text, play_text
+from selfplay.cli import main
+from selfplay.gnubg import find_gnubg
+
+needs_gnubg = pytest.mark.skipif(find_gnubg() is None, reason="GNU Backgammon (gnubg) is not installed")
+
+
+class CubeHappy(Agent):
+    """Random checker play; at a cube decision a random cube action, so doubles, takes, drops and beavers occur."""
+
+    def __init__(self, seed):
+        self.rng = random.Random(seed)
+
+    def act(self, state):
+        return self.rng.choice(state.legal_actions())
+
+
+def steps(state, *texts):
+    """Apply moves, cube words and dice ('X3 O1', '6 5') in order; the actions."""
+    out = []
+    for text in texts:
+        if state.is_chance():
+            d = [int(c) for c in text if c.isdigit()]
+            a = Backgammon.roll_outcome(d[0], d[1], opening=state.turn < 0)
+            actions = [a]
+        else:
+            actions = state.parse_move(text)
+        for a in actions:
+            state = state.apply(a)
+            out.append(a)
+    return state, out
+
+
+def test_a_hand_traced_match_game_with_a_double_and_a_drop():
+    game = make_game("backgammon,match=3")
+    start = game.initial_state()
+    # X opens 3-1 (8/5 6/5); O, about to roll, doubles; X drops: O wins 1 point and game 2 begins
+    end, actions = steps(start, "X3 O1", "8/5 6/5", "double", "drop")
+    assert end.game_number == 1 and end.score == (0, 1)
+    (g1, a1), *_ = game.split_games(start, actions)
+    text = mat_text([MatGame(g1, a1, 0)], ("td:builtin", "gnubg ply 0"), 3)
+    assert text.splitlines() == [
+        "",
+        " 3 point match",
+        "",
+        " Game 1",
+        " td_builtin : 0                 gnubg_ply_0 : 0",  # ':' and spaces would end gnubg's name
+        f"  1) {'31: ' + play_text(start.apply(actions[0]), actions[1:3]):<27}  Doubles => 2",
+        "  2)  Drops                       Wins 1 point",  # the winner's column, on the drop's line
+        "",
+    ]
+
+
+def test_plays_are_written_one_checker_move_per_die_with_bar_25_and_off_0():
+    game = make_game("backgammon,cube=money")
+    # X: one checker on the bar, two on the 6-point; O: two on X's 24-point; X rolls 6-5
+    state = game.from_points({6: 2, 25: 1}, {1: 2}, dice=(6, 5), player=0)
+    texts = {play_text(state, t.actions) for t in state.plays()}
+    assert texts == {"25/19 19/14 ", "25/19 6/1 "}  # one play per distinct result; no 6/0: not all home
+    # bearing off the last two checkers with 6-5: one move per die, off is 0
+    home = game.from_points({2: 1, 1: 1}, {1: 2}, dice=(6, 5), player=0)
+    assert {play_text(home, t.actions) for t in home.plays()} <= {"2/0 1/0 ", "1/0 2/0 "}
+
+
+def _normal(text):
+    """A .mat file's games as gnubg reads them: per line its items, moves sorted, hit marks dropped."""
+    out = []
+    for line in text.splitlines():
+        if not line.strip() or line.startswith(";"):
+            continue
+        out.append(" ".join(sorted(re.sub(r"\*", "", line).split())))
+    return out
+
+
+def _gnubg_reexport(tmp_path, path):
+    back = tmp_path / f"{path.stem}-back.mat"  # a new file: gnubg would ask before overwriting one
+    script = f"import mat {path}\nshow score\nexport match mat {back}\n"
+    done = subprocess.run([find_gnubg(), "-t", "-q"], input=script, capture_output=True, text=True, timeout=120)
+    return done.stdout, back.read_text()
+
+
+@needs_gnubg
+@pytest.mark.parametrize("spec", ["backgammon,match=5", "backgammon,cube=money,beavers=false", "backgammon,cube=money"])
+def test_gnubg_reads_an_exported_match_back_move_for_move(tmp_path, spec):
+    from selfplay.arena.match import play_game
+
+    game = make_game(spec)
+    record = play_game(game, (CubeHappy(1), CubeHappy(2)), seed=3)
+    pieces = game.split_games(game.initial_state(), record.actions)
+    text = mat_text([MatGame(s, a, 0) for s, a in pieces], ("alpha", "beta"), game.match_length)
+    assert "Doubles =>" in text  # the random cube actions doubled at least once
+    path = tmp_path / "ours.mat"
+    path.write_text(text)
+    out, back = _gnubg_reexport(tmp_path, path)
+    assert _normal(back) == _normal(text)  # every roll, play, double, take, drop and result as gnubg sees it
+    if game.match_length:
+        s = record.score
+        assert f"alpha {s[0]}, beta {s[1]} (match to {game.match_length} points)" in out
+
+
+@needs_gnubg
+def test_arena_export_writes_matches_and_money_sessions_gnubg_imports(tmp_path, capsys):
+    db = tmp_path / "a.sqlite"
+    assert main(["arena", "--game", "backgammon", "--match", "1", "--agents", "random", "pubeval", "--games", "2",
+                 "--db", str(db), "--no-progress"]) == 0  # fmt: skip
+    assert main(["arena", "--game", "backgammon,cube=money", "--agents", "random", "pubeval", "--games", "2",
+                 "--db", str(db), "--no-progress"]) == 0  # fmt: skip
+    capsys.readouterr()
+    assert main(["arena", "export", "--mat", str(tmp_path / "x.mat"), "--db", str(db)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 3 and "2 money games" in lines[0] and "1-point match" in lines[1]
+    money = (tmp_path / "x-001.mat").read_text()
+    assert " 0 point match" in money and " Game 2" in money and '; [Player 1 "random"]' in money
+    out, back = _gnubg_reexport(tmp_path, tmp_path / "x-001.mat")
+    assert _normal(back) == _normal(money)
+    out, back = _gnubg_reexport(tmp_path, tmp_path / "x-002.mat")
+    assert "(match to 1 point" in out
+
+
+def test_export_refuses_what_it_cannot_write_in_one_line(tmp_path, capsys):
+    db = tmp_path / "a.sqlite"
+    assert main(["arena", "--game", "tictactoe", "--agents", "random", "minimax", "--games", "2", "--db", str(db),
+                 "--no-progress"]) == 0  # fmt: skip
+    capsys.readouterr()
+    assert main(["arena", "export", "--mat", str(tmp_path / "x.mat"), "--db", str(db)]) == 2
+    assert "has no backgammon games to export as .mat" in capsys.readouterr().err
+    assert main(["arena", "export", "--mat", str(tmp_path), "--db", str(db), "--game", "tictactoe"]) == 2
+    assert "--mat exports backgammon" in capsys.readouterr().err

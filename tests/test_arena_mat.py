@@ -123,7 +123,9 @@ def test_arena_export_writes_matches_and_money_sessions_gnubg_imports(tmp_path, 
     money = (tmp_path / "x-001.mat").read_text()
     assert " 0 point match" in money and " Game 2" in money and '; [Player 1 "random"]' in money
     out, back = _gnubg_reexport(tmp_path, tmp_path / "x-001.mat")
-    assert _normal(back) == _normal(money)
+    # gnubg's own writer puts the board's value (cube x 1/2/3) on a Wins line, ignoring the Jacoby rule; ours
+    # writes the points won (a gammon with the cube centred counts 1 under Jacoby): compare everything else
+    assert [x for x in _normal(back) if "Wins" not in x] == [x for x in _normal(money) if "Wins" not in x]
     out, back = _gnubg_reexport(tmp_path, tmp_path / "x-002.mat")
     assert "(match to 1 point" in out
 

@@ -328,3 +328,39 @@ def test_backgammon_hint_lists_complete_plays_best_first_without_duplicates():
     after_roll = opening.apply(games.make("backgammon").roll_outcome(3, 1, opening=True))
     legal = {after_roll.turn_to_string(t.actions) for t in games.turns(after_roll, distinct=True)}
     assert set(plays) <= legal  # complete plays, not single checker steps
+
+
+def test_a_match_between_two_humans_with_a_double_a_drop_and_the_next_game():
+    # X opens 3-1 (8/5 6/5); O, on roll, types a play (refused), doubles; X drops: game 1 is O's, 1 point;
+    # game 2 opens (X 3, O 1 again) and X resigns the match
+    lines = ["X3 O1", "8/5 6/5", "13/11", "double", "hint", "drop", "X3 O1", "resign", "", "n"]
+    s, out = session(lines, opponent="human", game="backgammon,match=3", manual_dice=True)
+    s.run()
+    text = out.getvalue()
+    assert "O (human): roll or double> " in text
+    assert "you are on roll: type 'roll' or 'double'" in text  # the checker play typed at the cube decision
+    assert "X (human): take or drop> " in text
+    assert "cube 1, centred   match to 3: X 0, O 0" in text
+    assert "game 1 over: O (human) wins 1 point (the opponent dropped)" in text
+    assert "match to 3: X (human) 0, O (human) 1; game 2 begins" in text
+    assert "cube 1, centred   match to 3: X 0, O 1" in text  # the board of game 2 shows the score
+    assert "game over: X (human) resigns the match; O (human) wins" in text
+
+
+def test_money_play_hint_at_a_cube_decision_shows_the_agents_cube_equities():
+    # against td:builtin (a cube model): X opens 3-1, td plays, then X is on roll and asks for a hint
+    s, out = session(["X3 O1", "8/5 6/5", "6 5", "hint", "quit"], opponent="td:builtin", game="backgammon,cube=money",
+                     manual_dice=True)  # fmt: skip
+    s.run()
+    text = out.getvalue()
+    assert "X (you): roll or double> " in text
+    assert "hint (points, cubeful, from the doubler's side):" in text
+    assert "no double" in text and "double, take" in text and "double, drop" in text
+    assert "proper cube action: " in text
+
+
+def test_a_cube_hint_from_an_agent_without_cube_equities_names_its_choice():
+    s, out = session(["X3 O1", "8/5 6/5", "6 5", "hint", "quit"], opponent="random", game="backgammon,cube=money",
+                     manual_dice=True)  # fmt: skip
+    s.run()
+    assert "hint: roll (random gives no cube equities)" in out.getvalue()

@@ -69,7 +69,7 @@ def session_text(session: Session) -> str:
         "Player 1": session.names[0],
         "Player 2": session.names[1],
         "EventDate": first.started[:10].replace("-", "."),
-        "Game": session.game,
+        "Rules": session.game,  # not "Game": gnubg 1.07 crashes reading a [Game ...] comment
     }
     if game.cube == "money":
         tags["Jacoby"] = "On" if game.jacoby else "Off"

@@ -303,3 +303,56 @@ def test_a_game_saved_by_play_is_analysed(tmp_path, capsys, name, agents, analys
     turns = [(s, t) for s, t in split_turns(session.first_state, session.steps) if not s.is_chance()]
     assert [m["move"] for m in data["moves"]] == [s.turn_to_string(t) for s, t in turns]
     assert all(m["loss"] >= 0 for m in data["moves"])
+
+
+class _CubeFake:
+    """An agent that values every play 0 and, when `cube` is given, states those cube equities (doubler's view)."""
+
+    name = spec = "fake"
+
+    def __init__(self, cube=None):
+        self.cube = cube
+
+    def evaluate(self, state):
+        from games.agent import Evaluation
+
+        if getattr(state, "cube_decision", None) is not None:
+            return Evaluation(0.0, cube=dict(self.cube or {}), cube_units="points")
+        return Evaluation(0.0, unit="equity", turns=tuple((t.actions, 0.0) for t in state.plays()))
+
+
+def _money_steps():
+    from games.backgammon import Backgammon
+    from games.spec import make_game
+
+    game = make_game("backgammon,cube=money")
+    state = start = game.initial_state()
+    actions = []
+    # X opens 3-1 and plays 8/5 6/5; O, on roll, does not double; O rolls 6-5
+    for step in ([Backgammon.roll_outcome(3, 1, True)], "8/5 6/5", "roll", [Backgammon.roll_outcome(6, 5)]):
+        for a in state.parse_move(step) if isinstance(step, str) else step:
+            state = state.apply(a)
+            actions.append(a)
+    return game, start, actions
+
+
+def test_cube_decisions_are_scored_from_the_agents_cube_equities():
+    from selfplay.analysis.core import analyse
+
+    game, start, actions = _money_steps()
+    # O's equities: no double +0.1, double/take +0.3, double/drop +1.0 -> doubling was right by 0.3 - 0.1 = 0.2
+    a = analyse(game, start, actions, _CubeFake({"no double": 0.1, "double, take": 0.3, "double, drop": 1.0}))
+    cube = [m for m in a.moves if m.move in ("roll", "double")]
+    assert len(cube) == 1 and cube[0].move == "roll" and cube[0].best == "double"
+    assert cube[0].loss == pytest.approx(0.2) and cube[0].mark == "very bad" and not a.notes
+
+
+def test_cube_decisions_without_cube_equities_are_skipped_with_a_note():
+    from selfplay.analysis.core import analyse
+    from selfplay.analysis.report import format_text
+
+    game, start, actions = _money_steps()
+    a = analyse(game, start, actions, _CubeFake(None))
+    assert all(m.move not in ("roll", "double") for m in a.moves)
+    assert a.notes == ["1 cube decision not analysed: fake gives no cube equities (td and gnubg agents do)"]
+    assert "note: 1 cube decision not analysed" in format_text(a)

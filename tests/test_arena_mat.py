@@ -50,16 +50,19 @@ def test_a_hand_traced_match_game_with_a_double_and_a_drop():
     assert end.game_number == 1 and end.score == (0, 1)
     (g1, a1), *_ = game.split_games(start, actions)
     text = mat_text([MatGame(g1, a1, 0)], ("td:builtin", "gnubg ply 0"), 3)
-    assert text.splitlines() == [
-        "",
-        " 3 point match",
-        "",
-        " Game 1",
-        " td_builtin : 0                 gnubg_ply_0 : 0",  # ':' and spaces would end gnubg's name
-        f"  1) {'31: ' + play_text(start.apply(actions[0]), actions[1:3]):<27}  Doubles => 2",
-        "  2)  Drops                       Wins 1 point",  # the winner's column, on the drop's line
-        "",
-    ]
+    assert (
+        text.splitlines()
+        == [
+            "",
+            " 3 point match",
+            "",
+            " Game 1",
+            " td_builtin : 0                 gnubg_ply_0 : 0",  # ':' and spaces would end gnubg's name
+            f"  1) {'31: ' + play_text(start.apply(actions[0]), actions[1:3]):<27}  Doubles => 2",
+            "  2)  Drops                       Wins 1 point",  # the winner's column, on the drop's line
+            "",
+        ]
+    )
 
 
 def test_plays_are_written_one_checker_move_per_die_with_bar_25_and_off_0():

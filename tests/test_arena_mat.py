@@ -142,3 +142,49 @@ def test_export_refuses_what_it_cannot_write_in_one_line(tmp_path, capsys):
     assert "has no backgammon games to export as .mat" in capsys.readouterr().err
     assert main(["arena", "export", "--mat", str(tmp_path), "--db", str(db), "--game", "tictactoe"]) == 2
     assert "--mat exports backgammon" in capsys.readouterr().err
+
+
+GNUBG_SELF_PLAY = """set player 0 gnubg
+set player 1 gnubg
+set player 0 chequerplay evaluation plies 0
+set player 1 chequerplay evaluation plies 0
+set player 0 cubedecision evaluation plies 0
+set player 1 cubedecision evaluation plies 0
+set seed {seed}
+new match {length}
+export match mat {path}
+"""
+
+
+def _gnubg_plays_itself(tmp_path, length, seed):
+    path = tmp_path / f"gnubg-{length}-{seed}.mat"
+    script = GNUBG_SELF_PLAY.format(seed=seed, length=length, path=path)
+    subprocess.run([find_gnubg(), "-t", "-q"], input=script, capture_output=True, text=True, timeout=300)
+    return path.read_text()
+
+
+def _lines(text):
+    return [line.rstrip() for line in text.splitlines() if line.strip() and not line.startswith(";")]
+
+
+@needs_gnubg
+def test_our_writer_reproduces_a_match_gnubg_played_and_exported_itself(tmp_path):
+    from selfplay.arena.mat import read_mat
+
+    # gnubg 0-ply against itself, a 7-point match from seed 11 (2 games: a double, a drop, a redouble, a gammon)
+    theirs = _gnubg_plays_itself(tmp_path, 7, 11)
+    game = make_game("backgammon,match=7")
+    names, pieces = read_mat(theirs, game)
+    assert len(pieces) >= 2 and "Doubles => 4" in theirs
+    ours = mat_text([MatGame(start, steps, 0) for start, steps in pieces], names, 7)
+    assert _lines(ours) == _lines(theirs)  # line for line, column for column (trailing blanks aside)
+
+
+@needs_gnubg
+def test_reading_a_match_that_ends_by_resignation_is_one_line(tmp_path):
+    from selfplay.arena.mat import read_mat
+
+    theirs = _gnubg_plays_itself(tmp_path, 3, 7)  # gnubg resigns the second game (one checker left to bear off)
+    with pytest.raises(ValueError, match="ends by resignation") as e:
+        read_mat(theirs, make_game("backgammon,match=3"))
+    assert "\n" not in str(e.value)

@@ -26,7 +26,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from games import State
+from games import Game, State
 from games.backgammon import BEAVER, DOUBLE, DROP, PASS, ROLL, TAKE
 from games.base import split_turns
 
@@ -161,4 +161,135 @@ def mat_text(
     return "\n".join(out) + "\n"
 
 
-__all__ = ["MatGame", "game_items", "game_lines", "mat_name", "mat_text", "play_text"]
+# -- reading ------------------------------------------------------------------------------------
+
+_ROLL_RE = re.compile(r"^([1-6])([1-6]):\s*(.*)$")
+
+
+def split_columns(line: str) -> tuple[str, str]:
+    """A move line's left and right items, split as gnubg's reader splits them (ImportGame)."""
+    first = line.find(":")
+    second = line.find(":", first + 1) if first >= 0 else -1
+    if first >= 0 and second > 3:
+        left, right = line[: second - 3], line[second - 2 :]
+    elif len(line) > 15 and "  " in line[15:]:
+        cut = line.index("  ", 15)
+        left, right = line[:cut], line[cut:]
+    else:
+        left, right = line, ""
+    if ")" in left:
+        left = left[left.index(")") + 1 :]
+    return left.strip(), right.strip()
+
+
+def _token(text: str) -> str:
+    """A checker move as .mat writes it: 'bar/22' -> '25/22', '6/off' -> '6/0', marks dropped."""
+    return re.sub(r"[*]|\[\d\]", "", text).replace("bar", "25").replace("off", "0")
+
+
+def _apply_play(state: State, moves: str, where: str) -> tuple[State, list[int]]:
+    actions: list[int] = []
+    tokens = [_token(t) for t in moves.split()]
+    if not tokens:
+        legal = state.legal_actions()
+        if legal != [PASS]:
+            raise ValueError(f"{where}: an empty play where there is a legal move")
+        return state.apply(PASS), [PASS]
+    for tok in tokens:
+        match = [a for a in state.legal_actions() if _token(state.action_to_string(a)) == tok]
+        if not match:
+            raise ValueError(f"{where}: {tok} is not a legal move here")
+        actions.append(match[0])
+        state = state.apply(match[0])
+    return state, actions
+
+
+def read_mat(text: str, game: Game) -> tuple[tuple[str, str], list[tuple[State, list[int]]]]:
+    """(the two players' names, [(start, steps)] per game) of a .mat file, replayed on `game` (left = player 0).
+
+    Rolls and plays, doubles, takes, drops and beavers become actions; 'Wins' lines are checked by the
+    rules, not read. A ValueError names the game and line of anything the rules do not allow.
+    """
+    from games.backgammon import Backgammon
+
+    lines = text.splitlines()
+    header = next((k for k, text in enumerate(lines) if re.match(r"^\s*\d+\s+[Pp]oint\s+[Mm]atch", text)), None)
+    if header is None:
+        raise ValueError("not a .mat file: no 'N point match' line")
+    length = int(lines[header].split()[0])
+    if length != getattr(game, "match_length", 0):
+        raise ValueError(f"the file is a {length}-point match; the game is {getattr(game, 'match_length', 0)}")
+    names = ("", "")
+    games_: list[tuple[State, list[int]]] = []
+    state = game.initial_state()
+    steps: list[int] = []
+    number = 0
+    start = state
+    i = header + 1
+    while i < len(lines):
+        line = lines[i]
+        i += 1
+        if re.match(r"^\s*Game\s+\d+", line):
+            if number:
+                games_.append((start, steps))
+                if not (state.is_terminal() if length == 0 else (state.is_chance() and state.turn < 0)):
+                    raise ValueError(f"game {number} does not end where game {number + 1} begins")
+                if length == 0:  # money: every game of the session starts afresh
+                    state = game.initial_state()
+            number += 1
+            score_line = lines[i]
+            i += 1
+            m = re.match(r"^\s*(.*?)\s*:\s*(\d+)\s+(.*?)\s*:\s*(\d+)\s*$", score_line)
+            if m is None:
+                raise ValueError(f"game {number}: no score line")
+            names = (m.group(1), m.group(3))
+            start, steps = state, []
+            continue
+        if not number or not line.strip():
+            continue
+        for player, item in enumerate(split_columns(line)):
+            where = f"game {number}, line {i}"
+            if item.lower().startswith("win"):
+                if not (state.is_terminal() or getattr(state, "game_number", 0) != getattr(start, "game_number", 0)):
+                    raise ValueError(f"{where}: game {number} ends by resignation ({item!r}), which selfplay's "
+                                     "engine has no action for; the games before it read")  # fmt: skip
+                continue
+            if not item:
+                continue
+            word = item.split()[0].lower()
+            if word.startswith(("double", "take", "drop", "beaver")):
+                if state.is_chance() or state.current_player != player:
+                    raise ValueError(f"{where}: {item!r} by the player who is not to decide")
+                a = next((x for x in state.legal_actions() if state.action_to_string(x) == word.rstrip("s")), None)
+                if a is None:
+                    raise ValueError(f"{where}: {item!r} is not allowed here")
+                state = state.apply(a)
+                steps.append(a)
+                continue
+            m = _ROLL_RE.match(item)
+            if m is None:
+                raise ValueError(f"{where}: cannot read {item!r}")
+            d1, d2 = int(m.group(1)), int(m.group(2))
+            if getattr(state, "cube_decision", None) == "double" and state.current_player == player:
+                state, steps = state.apply(ROLL), steps + [ROLL]
+            if not state.is_chance():
+                raise ValueError(f"{where}: a roll where no roll is due")
+            if state.turn < 0:  # the opening: the player who moves rolled the higher die
+                hi, lo = max(d1, d2), min(d1, d2)
+                outcome = (
+                    Backgammon.roll_outcome(hi, lo, True) if player == 0 else Backgammon.roll_outcome(lo, hi, True)
+                )
+            else:
+                outcome = Backgammon.roll_outcome(d1, d2)
+            state = state.apply(outcome)
+            steps.append(outcome)
+            if state.current_player != player:
+                raise ValueError(f"{where}: player {player + 1} rolls but player {state.current_player + 1} is on roll")
+            state, played = _apply_play(state, m.group(3), where)
+            steps += played
+    if number:
+        games_.append((start, steps))
+    return names, games_
+
+
+__all__ = ["MatGame", "game_items", "game_lines", "mat_name", "mat_text", "play_text", "read_mat", "split_columns"]

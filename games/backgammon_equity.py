@@ -21,7 +21,8 @@ away scores; `MatchEquityTable.load()` reads the published Kazaross-XG2 table (N
 benchmarks/cube_met_convert.py). Outcomes become match-winning chances (MWC) through the table;
 the cubeful MWC uses the same Janowski interpolation, in MWC instead of points, between the dead
 cube and a live cube whose take and cash points come, level by level from the highest useful
-cube down, from the table (gnubg's `GetPoints` method). Dead cubes: nobody doubles when winning
+cube down, from the table (gnubg's `GetPoints` method); a centred cube whose first double would
+end all doubling (2-away/2-away) is valued dead, as gnubg does. Dead cubes: nobody doubles when winning
 the current cube already wins the match; the Crawford game has no cube; post-Crawford the
 trailer doubles at once (an automatic double: the cube is worthless to the 1-away leader), and
 the leader's take or free drop comes from the table.
@@ -56,12 +57,16 @@ class Probabilities:
     def __post_init__(self) -> None:
         w, wg, wb, lg, lb = self.win, self.win_gammon, self.win_backgammon, self.lose_gammon, self.lose_backgammon
         eps = 1e-6
-        if not (-eps <= wb <= wg + eps and wg <= w + eps and w <= 1 + eps and -eps <= lb <= lg + eps and lg <= 1 - w + eps):
+        if not (
+            -eps <= wb <= wg + eps and wg <= w + eps and w <= 1 + eps and -eps <= lb <= lg + eps and lg <= 1 - w + eps
+        ):
             raise ValueError(f"inconsistent probabilities: {self}")
 
     def flipped(self) -> Probabilities:
         """The same game from the opponent's side."""
-        return Probabilities(1.0 - self.win, self.lose_gammon, self.lose_backgammon, self.win_gammon, self.win_backgammon)
+        return Probabilities(
+            1.0 - self.win, self.lose_gammon, self.lose_backgammon, self.win_gammon, self.win_backgammon
+        )
 
     @property
     def W(self) -> float:  # noqa: N802 - Janowski's names
@@ -76,9 +81,7 @@ class Probabilities:
 
     def equity(self) -> float:
         """Cubeless equity: E[points] at cube 1 with gammons counting."""
-        return (
-            2.0 * self.win - 1.0 + self.win_gammon - self.lose_gammon + self.win_backgammon - self.lose_backgammon
-        )
+        return 2.0 * self.win - 1.0 + self.win_gammon - self.lose_gammon + self.win_backgammon - self.lose_backgammon
 
     def gammon_rates(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """((player's gammon-only, backgammon) share of its wins, (the same for the opponent's wins))."""
@@ -89,7 +92,9 @@ class Probabilities:
             else (0.0, 0.0)
         )
         theirs = (
-            ((self.lose_gammon - self.lose_backgammon) / lose, self.lose_backgammon / lose) if lose > 1e-9 else (0.0, 0.0)
+            ((self.lose_gammon - self.lose_backgammon) / lose, self.lose_backgammon / lose)
+            if lose > 1e-9
+            else (0.0, 0.0)
         )
         return mine, theirs
 
@@ -344,6 +349,8 @@ def match_mwc(probs: Probabilities, score: MatchScore, cube: int, owner: str, x:
     dead = probs.win * win + (1.0 - probs.win) * lose
     if score.crawford:
         return dead
+    if owner == "centre" and not score.post_crawford and 2 * cube >= max(score.away, score.opp_away):
+        return dead  # a double would be the last of the game for both sides (2-away/2-away): gnubg values it dead
     knots = [(0.0, lose)]
     if owner in ("centre", "opponent") and can_double(score.flipped(), cube):
         knots.append((_take_point(met, score, rates, cube), _outcome_mwc(met, score, -cube)))  # type: ignore[arg-type]
@@ -361,7 +368,9 @@ def dead_mwc(probs: Probabilities, score: MatchScore, cube: int, met: MatchEquit
     return probs.win * win + (1.0 - probs.win) * lose
 
 
-def match_take_point(probs: Probabilities, score: MatchScore, cube: int, met: MatchEquityTable, live: bool = False) -> float:
+def match_take_point(
+    probs: Probabilities, score: MatchScore, cube: int, met: MatchEquityTable, live: bool = False
+) -> float:
     """The least win probability with which the player takes the opponent's double of `cube` (dead cube unless `live`)."""
     rates = tuple(tuple(round(r, 6) for r in side) for side in probs.gammon_rates())
     if live:
@@ -409,8 +418,33 @@ def pips(board: tuple[int, ...]) -> int:
     return sum(p * board[p] for p in range(1, 26))
 
 
+def finishes_next_roll(board: tuple[int, ...]) -> bool:
+    """Whether a side (own frame) in a race bears off its last checkers with every roll (1 or 2 checkers left)."""
+    left = sorted((p for p in range(1, 26) for _ in range(board[p])), reverse=True)
+    if not left or len(left) > 2 or left[0] > 6:
+        return False
+    for a in range(1, 7):
+        for b in range(1, a + 1):
+            if a == b:
+                ok = sum(-(-p // a) for p in left) <= 4
+            elif len(left) == 1:
+                ok = a + b >= left[0]
+            else:
+                ok = a >= left[0] and b >= left[1]
+            if not ok:
+                return False
+    return True
+
+
+def last_roll(own: tuple[int, ...], opp: tuple[int, ...]) -> bool:
+    """The roller's last roll: a race where the opponent bears off with any roll next, so the cube is dead."""
+    return no_contact(own, opp) and finishes_next_roll(opp)
+
+
 def position_efficiency(own: tuple[int, ...], opp: tuple[int, ...]) -> float:
-    """gnubg's cube efficiency for the position with `own` on roll (race value by its pips, else contact)."""
+    """The cube efficiency x for the position with `own` on roll: 0 at the last roll, else gnubg's race/contact value."""
+    if last_roll(own, opp):
+        return 0.0
     return cube_efficiency(no_contact(own, opp), pips(own))
 
 

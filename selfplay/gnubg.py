@@ -229,6 +229,19 @@ class Gnubg:
             req["ci"] = ci
         return self.request(req)["move"]
 
+    def probabilities(
+        self, board: list[list[int]], ec: dict[str, Any], ci: dict[str, Any] | None = None
+    ) -> list[float]:
+        """gnubg's cubeless outputs for the side on roll: win, win gammon, win backgammon, lose gammon, lose backgammon."""
+        req: dict[str, Any] = {"op": "probs", "board": board, "ec": ec}
+        if ci is not None:
+            req["ci"] = ci
+        return self.request(req)["probs"]
+
+    def met(self, length: int = 25) -> dict[str, list]:
+        """gnubg's match equity table: {"pre": rows, "post": [for player 0, for player 1]}."""
+        return self.request({"op": "met", "length": length})
+
     def cube(self, board: list[list[int]], ci: dict[str, Any], ec: dict[str, Any]) -> dict[str, Any]:
         """gnubg's cube analysis for the side on roll: {"cube": [optimal, no double, take, drop], "action", "mwc"?}."""
         return self.request({"op": "cube", "board": board, "ci": ci, "ec": ec})
@@ -398,7 +411,9 @@ class GnubgAgent(TurnAgent):
         legal = {state.action_to_string(a): a for a in state.legal_actions()}
         top = ((legal.get(word, legal.get("take", state.legal_actions()[0])), value),)
         cube = {"no double": nd, "double, take": dt, "double, drop": dp}
-        return Evaluation(value, top, unit="equity", cube=cube, cube_units=units, cube_decision=answer["action"].lower())
+        return Evaluation(
+            value, top, unit="equity", cube=cube, cube_units=units, cube_decision=answer["action"].lower()
+        )
 
     def play_equities(self, states: list[BackgammonState]) -> list[list[tuple[Turn, float]]]:
         """For each state, every distinct play with its cubeless equity for the mover, in `plays()` order.

@@ -12,6 +12,8 @@ original stdout after the marker `@selfplay@ `, while gnubg's own chatter (banne
   {"op": "eval", "boards": [B, ...], "ec": EC}          -> {"equity": [e, ...]} (cubeless, for the side on roll)
   {"op": "analyse", "plays": [[turn, d1, d2, pid, move], ...], "plies": n} -> {"moves": [{"board", "skill", "luck"}]}
   {"op": "hints", "items": [[pid, d1, d2], ...]}        -> {"hints": [[[after_pid, equity], ...], ...]} (0-ply hint)
+  {"op": "probs", "board": B, "ec": EC[, "ci": CI]}      -> {"probs": [win, win gammon, win bg, lose gammon, lose bg]}
+  {"op": "met", "length": n}                           -> {"pre": n x n rows, "post": [player 0's, player 1's]} (gnubg's MET)
   {"op": "quit"}
 B is gnubg's board: [opponent's 25, on-roll's 25], each point 1..24 then the bar, own frame.
 EC is an evaluation context dict (cubeful, plies, deterministic, prune, noise). CI is a cube-info dict
@@ -174,6 +176,13 @@ def _handle(req):
         return {"moves": _analyse(req["plays"], req.get("plies", 0))}
     if op == "hints":
         return {"hints": [_hints(pid, d1, d2) for pid, d1, d2 in req["items"]]}
+    if op == "probs":
+        board = (tuple(req["board"][0]), tuple(req["board"][1]))
+        return {"probs": [float(x) for x in gnubg.evaluate(board, _ci(req.get("ci")), req["ec"])[:5]]}
+    if op == "met":
+        table = gnubg.met(int(req.get("length", 25)))
+        post = table[1] if len(table) == 2 else table[1:3]  # [pre, [post 0, post 1]] or [pre, post 0, post 1]
+        return {"pre": [[float(x) for x in row] for row in table[0]], "post": [[float(x) for x in r] for r in post]}
     if op == "eval":
         eqs = []
         for b in req["boards"]:

@@ -22,6 +22,7 @@ import numpy as np
 from games import Game, State
 from games.agent import TurnAgent, check_options
 from games.backgammon import PASS, BackgammonState
+from games.backgammon_equity import no_contact
 
 WIN_SCORE = 99999999.0
 
@@ -46,10 +47,7 @@ RACE_WEIGHTS, CONTACT_WEIGHTS = load_weights()  # [122] each
 
 def is_race(own: tuple[int, ...], opp: tuple[int, ...]) -> bool:
     """No contact: every own checker (bar included) has passed every opposing checker (bar included)."""
-    own_back = max((i for i in range(25, 0, -1) if own[i]), default=0)  # own frame, bar = 25
-    opp_back = max((i for i in range(25, 0, -1) if opp[i]), default=0)  # opponent's frame
-    # An opposing checker on its point q stands on own point 25 - q; contact iff 25 - opp_back < own_back.
-    return own_back < 25 - opp_back if opp_back else True
+    return no_contact(own, opp)
 
 
 def pubeval_inputs(own: tuple[int, ...], opp: tuple[int, ...]) -> np.ndarray:

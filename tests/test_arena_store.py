@@ -168,6 +168,9 @@ def test_a_cube_game_keeps_its_spec_options_final_cube_and_score(tmp_path):
         (m,) = store.games(game="backgammon,cube=money,jacoby=true,beavers=false")
         (c,) = store.games(game="backgammon")
     assert m.game_options == {"scoring": "gammons", "cube": "money", "jacoby": True, "beavers": False}
-    assert m.cube_value == 1 and m.final_score == (0, 0)  # random agents never double (the simple cube policy)
-    assert abs(m.payoffs[0]) in (1.0, 2.0, 3.0)
+    assert m.cube_value == 1  # random agents never double (the simple cube policy)
+    # a money game's score is gnubg's running session score: the points the winner took, here 1 (Jacoby: no
+    # gammons with the cube not turned)
+    winner = 0 if m.payoffs[0] > 0 else 1
+    assert m.final_score[winner] == abs(m.payoffs[0]) == 1.0 and m.final_score[1 - winner] == 0
     assert c.game_options == {"scoring": "gammons"}

@@ -41,7 +41,7 @@ def test_bench_engines_reports_rates(capsys):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["arena", "--game", "chess", "--agents", "random", "minimax"], "invalid choice: 'chess'"),
+        (["arena", "--game", "chess", "--agents", "random", "minimax"], "unknown game 'chess'; known games:"),
         (["arena", "--game", "tictactoe", "--agents", "random", "nosuch"], "unknown agent 'nosuch'"),
         (["arena", "--game", "tictactoe", "--agents", "random", "minimax", "--games", "0"], "--games must be >= 1"),
         (["arena", "--game", "tictactoe", "--agents", "random", "minimax", "--games", "x"], "invalid int value"),

@@ -3,6 +3,7 @@
 import io
 import json
 import random
+import re
 
 import pytest
 
@@ -356,3 +357,25 @@ def test_cube_decisions_without_cube_equities_are_skipped_with_a_note():
     assert all(m.move not in ("roll", "double") for m in a.moves)
     assert a.notes == ["1 cube decision not analysed: fake gives no cube equities (td and gnubg agents do)"]
     assert "note: 1 cube decision not analysed" in format_text(a)
+
+
+def test_a_saved_match_record_is_read_as_its_match_and_its_cube_decisions_scored(tmp_path, capsys):
+    from games.backgammon import Backgammon
+    from games.spec import make_game
+    from selfplay.analysis.records import sniff_game
+    from selfplay.cli import main
+
+    game = make_game("backgammon,match=3")
+    state = start = game.initial_state()
+    actions = []
+    # X opens 3-1 (8/5 6/5); O doubles; X drops: game 1 to O, then game 2's opening is next
+    for step in ([Backgammon.roll_outcome(3, 1, True)], "8/5 6/5", "double", "drop"):
+        for a in state.parse_move(step) if isinstance(step, str) else step:
+            state = state.apply(a)
+            actions.append(a)
+    path = tmp_path / "match.txt"
+    path.write_text(game.record_text(actions, start=start))
+    assert sniff_game(path.read_text()) == "backgammon,match=3"
+    assert main(["analyze", str(path), "--agent", "td:builtin", "--luck-agent", "td:builtin", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"\b2\s+O\s+double\b", out) and re.search(r"\b3\s+X\s+drop\b", out)

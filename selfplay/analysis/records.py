@@ -23,8 +23,18 @@ class GameRecord:
 
 
 def sniff_game(text: str) -> str:
-    """The game a record's text is most likely of: a PDN tag or movetext is checkers, Position IDs backgammon."""
+    """The game spec a record's text is most likely of: PDN is checkers, Position IDs backgammon (a cube record's
+    header line names its match length or money rules)."""
     lines = [line.strip() for line in text.splitlines() if line.strip()]
+    for line in lines:  # a cube record's first line names its rules: the game spec that reads it
+        m = re.match(r"^; selfplay backgammon record \((\d+)-point match(, win/loss scoring)?\)$", line)
+        if m:
+            return f"backgammon,match={m.group(1)}" + (",scoring=winloss" if m.group(2) else "")
+        m = re.match(r"^; selfplay backgammon record \(money, Jacoby (on|off), beavers (on|off)(, win/loss scoring)?\)$",
+                     line)  # fmt: skip
+        if m:
+            return (f"backgammon,cube=money,jacoby={m.group(1) == 'on'},beavers={m.group(2) == 'on'}".lower()
+                    + (",scoring=winloss" if m.group(3) else ""))  # fmt: skip
     if any(line.startswith("; selfplay backgammon record") or line.startswith("; start:") for line in lines):
         return "backgammon"
     if any(re.match(r"^\d+\.\s+[XO]\s+[1-6][1-6]:", line) for line in lines):

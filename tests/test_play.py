@@ -364,3 +364,14 @@ def test_a_cube_hint_from_an_agent_without_cube_equities_names_its_choice():
                      manual_dice=True)  # fmt: skip
     s.run()
     assert "hint: roll (random gives no cube equities)" in out.getvalue()
+
+
+def test_undo_goes_back_across_the_end_of_a_match_game():
+    # game 1: X opens 3-1, O doubles, X drops; game 2 opens 3-1: X undoes (back to the drop) and takes instead
+    lines = ["X3 O1", "8/5 6/5", "double", "drop", "X3 O1", "undo", "take", "quit"]
+    s, out = session(lines, opponent="human", game="backgammon,match=3", manual_dice=True)
+    s.run()
+    text = out.getvalue()
+    assert "game 1 over: O (human) wins 1 point" in text and "taken back" in text
+    assert s.state.game_number == 0 and s.state.cube_value == 2 and s.state.cube_owner == 0  # X took: X owns 2
+    assert s.state.score == (0, 0)

@@ -107,3 +107,17 @@ def test_train_help_documents_the_precedence(capsys):
         main(["train", "--help"])
     text = capsys.readouterr().out
     assert "--config FILE < --field flags < --set KEY=VALUE" in text and "mcts.sims=64" in text
+
+
+def test_td_trains_on_a_game_spec_and_resume_keeps_its_options(tmp_path, capsys):
+    from selfplay.arena.store import Store
+
+    out = tmp_path / "run"
+    argv = ["train", "td", "--out", str(out), "--games", "2", "--eval-every", "2", "--eval-games", "2", "--no-progress"]
+    assert main([*argv, "--game", "backgammon,match=1"]) == 0
+    with Store(out / "arena.sqlite", readonly=True) as store:  # the evaluation games are 1-point matches
+        assert store.game_names() == ["backgammon,match=1"]
+    capsys.readouterr()
+    assert main([*argv, "--game", "backgammon", "--resume", "--games", "4"]) == 2
+    assert "is for backgammon with options {'scoring': 'gammons', 'match': 1}, not --game backgammon" in (
+        capsys.readouterr().err)  # fmt: skip

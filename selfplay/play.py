@@ -138,6 +138,7 @@ class PlaySession:
         self.turn_starts: list[int] = []  # len(self.steps) when each human turn began
         self.result_note = ""
         self.board_fresh = False
+        self.game_start = 0  # len(self.steps) where the current game of a match began
         try:
             while not self.state.is_terminal():
                 if self.state.is_chance():
@@ -194,6 +195,7 @@ class PlaySession:
         self.steps.append(action)
         self.board_fresh = False
         if not self.state.is_terminal() and getattr(self.state, "game_number", 0) != getattr(before, "game_number", 0):
+            self.game_start = len(self.steps)  # the last play belongs to the game that ended: not marked
             self.announce_game(self.state)
 
     def announce_game(self, state: State) -> None:
@@ -242,13 +244,21 @@ class PlaySession:
         if self.delay:
             time.sleep(self.delay)
         turn_start = self.state
+        if getattr(turn_start, "cube_decision", None) is not None:  # one word, and no board: nothing moved
+            info = seat.agent.evaluate(turn_start)
+            a = seat.agent.act(turn_start)
+            self.step(a)
+            shown = cube_equities_text(info)
+            self.say(self._bold(f"{seat.name}: {turn_start.action_to_string(a)}") + (f"  ({shown})" if shown else ""))
+            return
         evaluation = describe_evaluation(seat.agent, turn_start)
         actions: list[int] = []
+        begun = len(self.steps)
         while not self.state.is_terminal() and self.state.current_player == player:
             a = seat.agent.act(self.state)
             actions.append(a)
             self.step(a)
-        self.last_turn = tuple(actions)
+        self.last_turn = tuple(actions) if self.game_start <= begun else ()
         self.show_board()
         self.say(self._bold(f"{seat.name} plays {turn_start.turn_to_string(actions)}") + evaluation)
 
@@ -303,7 +313,8 @@ class PlaySession:
                     self.save(rest.strip())
             else:
                 self.try_move(line)
-        self.last_turn = tuple(self.steps[self.turn_starts[-1] :]) if self.turn_starts else ()
+        started = self.turn_starts[-1] if self.turn_starts else len(self.steps)
+        self.last_turn = tuple(self.steps[started:]) if self.turn_starts and self.game_start <= started else ()
 
     def try_move(self, text: str) -> None:
         """Parse and apply move text; a one-line reason and no change if it is not legal."""
@@ -476,6 +487,14 @@ def describe_evaluation(agent: Agent, state: State) -> str:
         shown = [f"{state.action_to_string(a)} {score + 0:.3g}{unit}" for a, score in info.top[:3]]
         parts.append("top: " + ", ".join(shown))
     return f"  ({'; '.join(parts)})" if parts else ""
+
+
+def cube_equities_text(info: object) -> str:
+    """'no double 48.7%, double/take 41.8%, double/drop 59.9%' (match-winning chances) or points, from
+    an evaluation's cube equities (the doubler's view); '' when it has none."""
+    cube = getattr(info, "cube", None) or {}
+    mwc = getattr(info, "cube_units", "") == "mwc"
+    return ", ".join(f"{k.replace(', ', '/')} " + (f"{100 * v:.1f}%" if mwc else f"{v:+.3f}") for k, v in cube.items())
 
 
 def make_opponent(game: games.Game, spec: str | None, seed: int | None) -> Agent:

@@ -375,3 +375,14 @@ def test_undo_goes_back_across_the_end_of_a_match_game():
     assert "game 1 over: O (human) wins 1 point" in text and "taken back" in text
     assert s.state.game_number == 0 and s.state.cube_value == 2 and s.state.cube_owner == 0  # X took: X owns 2
     assert s.state.score == (0, 0)
+
+
+def test_watching_a_whole_match_game_after_game():
+    s, out = session([], game="backgammon,match=3", watch=["td:builtin", "pubeval"], seed=3)
+    assert s.run() == 0
+    text = out.getvalue()
+    assert "game 1 over: O (pubeval) wins 2 points (gammon)" in text
+    assert "game 2 begins — the Crawford game (no doubling)" in text  # O reached 2 of 3 first
+    assert "X (td:builtin): double  (no double " in text and "O (pubeval): take" in text
+    assert s.state.is_terminal() and max(s.state.score) >= 3
+    assert "game over: O (pubeval) wins" in text

@@ -12,6 +12,7 @@ rebuilds `g`. A bad spec is one `GameSpecError` line naming what was wrong and t
 
 from __future__ import annotations
 
+import functools
 import inspect
 import types
 import typing
@@ -133,9 +134,14 @@ def make_game(text: str, **extra: Any) -> Game:
 
 def game_spec(game: Game) -> str:
     """The canonical spec of `game`: its name and each resolved option that differs from the default game's."""
-    defaults = games.make(game.name).options
-    changed = [f"{k}={format_value(v)}" for k, v in game.options.items() if k not in defaults or defaults[k] != v]
-    return ",".join([game.name, *changed])
+    return _spec(game.name, tuple(game.options.items()))
+
+
+@functools.lru_cache(maxsize=256)  # the arena asks once per game played: build the default game once
+def _spec(name: str, options: tuple[tuple[str, Any], ...]) -> str:
+    defaults = games.make(name).options
+    changed = [f"{k}={format_value(v)}" for k, v in options if k not in defaults or defaults[k] != v]
+    return ",".join([name, *changed])
 
 
 def canonical(text: str) -> str:

@@ -6,8 +6,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import games
 from games import Game, State
+from games.spec import make_game
 
 
 @dataclass
@@ -23,8 +23,18 @@ class GameRecord:
 
 
 def sniff_game(text: str) -> str:
-    """The game a record's text is most likely of: a PDN tag or movetext is checkers, Position IDs backgammon."""
+    """The game spec a record's text is most likely of: PDN is checkers, Position IDs backgammon (a cube record's
+    header line names its match length or money rules)."""
     lines = [line.strip() for line in text.splitlines() if line.strip()]
+    for line in lines:  # a cube record's first line names its rules: the game spec that reads it
+        m = re.match(r"^; selfplay backgammon record \((\d+)-point match(, win/loss scoring)?\)$", line)
+        if m:
+            return f"backgammon,match={m.group(1)}" + (",scoring=winloss" if m.group(2) else "")
+        m = re.match(r"^; selfplay backgammon record \(money, Jacoby (on|off), beavers (on|off)(, win/loss scoring)?\)$",
+                     line)  # fmt: skip
+        if m:
+            return (f"backgammon,cube=money,jacoby={m.group(1) == 'on'},beavers={m.group(2) == 'on'}".lower()
+                    + (",scoring=winloss" if m.group(3) else ""))  # fmt: skip
     if any(line.startswith("; selfplay backgammon record") or line.startswith("; start:") for line in lines):
         return "backgammon"
     if any(re.match(r"^\d+\.\s+[XO]\s+[1-6][1-6]:", line) for line in lines):
@@ -57,7 +67,7 @@ def read_records(path: str | Path, game_name: str | None = None) -> list[GameRec
     if not text.strip():
         raise ValueError(f"{p} is empty: no game to analyse")
     name = game_name or sniff_game(text)
-    game = games.make(name)
+    game = make_game(name)
     try:
         records = game.parse_records(text)
     except ValueError as e:
@@ -80,6 +90,6 @@ def stored_record(db: str | Path, game_id: int) -> GameRecord:
         stored = store.game(game_id)
     if stored is None:
         raise ValueError(f"{db} has no game with id {game_id}")
-    game = games.make(stored.game)
+    game = make_game(stored.game)
     tags = {"Event": "arena", "Seed": str(stored.seed), "Result": stored.result}
     return GameRecord(game, game.initial_state(), list(stored.actions), tags, f"{db}, game {game_id}", stored.agents)

@@ -198,6 +198,9 @@ def test_td_match_decision_uses_the_score():
     assert agent.evaluate(trailer).cube_units == "mwc"
     # The same board at 0-0: no double.
     assert agent.act(game.from_points(start, start)) == ROLL
+    # The 1-away leader post-Crawford never doubles, even with a sure win: winning 1 point wins the match.
+    leader = game.from_points({1: 1}, {6: 15}, score=(4, 2))
+    assert leader.cube_decision == "double" and agent.act(leader) == ROLL
 
 
 # -- gnubg: its own decisions, and ours against its arithmetic ------------------------------------
@@ -302,10 +305,19 @@ def test_our_money_janowski_equals_gnubgs_on_its_own_probabilities(gnubg, pos, c
 @pytest.mark.parametrize("pos", POSITIONS)
 @pytest.mark.parametrize(
     ("score", "cube", "owner"),
-    [((0, 0), 1, None), ((3, 1), 1, None), ((4, 2), 2, 0), ((5, 5), 1, None), ((1, 3), 4, 0)],
+    [
+        ((0, 0), 1, None),
+        ((3, 1), 1, None),
+        ((4, 2), 2, 0),
+        ((5, 5), 1, None),
+        ((1, 3), 4, 0),
+        ((6, 3), 1, None),
+        ((2, 6), 1, None),
+    ],
 )
 def test_our_match_cube_equals_gnubgs_on_its_own_probabilities(gnubg, pos, score, cube, owner):
-    # 7-point match (scores: X's points, O's); (5, 5) is 2-away/2-away, valued dead as gnubg does.
+    # 7-point match (scores: X's points, O's); (5, 5) is 2-away/2-away, valued dead as gnubg does;
+    # (6, 3) and (2, 6) are post-Crawford: X the 1-away leader (its cube is dead), X the 5-away trailer.
     state = games.make("backgammon", match=7).from_points(*pos, cube_value=cube, cube_owner=owner, score=score)
     ours, theirs = _ours_and_gnubgs(gnubg, state)
     assert (ours.no_double, ours.take, ours.drop) == pytest.approx(theirs["mwc"][1:], abs=2e-4)

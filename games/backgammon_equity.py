@@ -380,6 +380,28 @@ def match_take_point(
     return (drop - lose) / (win - lose) if win > lose else 0.0
 
 
+@dataclass(frozen=True)
+class MatchPoints:
+    """The player's take points (dead and live cube) against a double of `cube`, and its own live cash point."""
+
+    take_dead: float
+    take_live: float
+    cash: float  # above it the player's double is dropped (1: the player cannot usefully double)
+
+
+def match_points(
+    probs: Probabilities, score: MatchScore, cube: int, met: MatchEquityTable | None = None
+) -> MatchPoints:
+    """Take and cash points at a match score (gammon rates from `probs`): the match doubling window's ends."""
+    met = met or MatchEquityTable.load()
+    rates = tuple(tuple(round(r, 6) for r in side) for side in probs.gammon_rates())
+    return MatchPoints(
+        match_take_point(probs, score, cube, met),
+        match_take_point(probs, score, cube, met, live=True),
+        _cash_point(met, score, rates, cube),  # type: ignore[arg-type]
+    )
+
+
 def match_cube(
     probs: Probabilities, score: MatchScore, cube: int, owner: str, x: float, met: MatchEquityTable | None = None
 ) -> CubeAnalysis:

@@ -22,6 +22,7 @@ from games.backgammon_equity import (
     finishes_next_roll,
     last_roll,
     match_cube,
+    match_points,
     match_take_point,
     money_cube,
     money_equity,
@@ -166,6 +167,8 @@ def test_two_away_two_away_take_point():
     met = MatchEquityTable.load()
     assert match_take_point(P(0.5), MatchScore(2, 2), 1, met) == pytest.approx(0.32264)
     assert match_take_point(P(0.5), MatchScore(2, 2), 1, met, live=True) == pytest.approx(0.32264)
+    # The doubler's cash point is the other side of the same window: 1 - 32.3 %.
+    assert match_points(P(0.5), MatchScore(2, 2), 1, met).cash == pytest.approx(1 - 0.32264)
 
 
 def test_post_crawford_free_drop_needs_half():

@@ -3,6 +3,7 @@
     python benchmarks/cube_targets.py money-cube  --games 1000 --seed 19   # td:builtin vs td:builtin,cube=none
     python benchmarks/cube_targets.py money-gnubg --games 400  --seed 19   # td:builtin vs gnubg:ply=0, money
     python benchmarks/cube_targets.py match-gnubg --games 200  --seed 19   # td:builtin vs gnubg:ply=0, 7-point
+    python benchmarks/cube_targets.py money-gnubg-nocube|match-gnubg-nocube ...  # td:builtin,cube=none instead
 
 Games are colour-swapped pairs sharing their dice (selfplay.arena.match.play_match). Money: the
 first agent's points per game with the standard error of the pair means (pairs share dice, so
@@ -28,6 +29,9 @@ TARGETS = {
     "money-cube": ({"cube": "money"}, "td:builtin", "td:builtin,cube=none"),
     "money-gnubg": ({"cube": "money"}, "td:builtin", "gnubg:ply=0"),
     "match-gnubg": ({"match": 7}, "td:builtin", "gnubg:ply=0"),
+    # the same without td's cube model (never double, always take): what the cube handling is worth against gnubg
+    "money-gnubg-nocube": ({"cube": "money"}, "td:builtin,cube=none", "gnubg:ply=0"),
+    "match-gnubg-nocube": ({"match": 7}, "td:builtin,cube=none", "gnubg:ply=0"),
 }
 
 

@@ -33,7 +33,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from importlib import resources
 
 CONTACT_X = 0.68  # gnubg eval.c rContactX (and rCrashedX)
@@ -314,7 +314,7 @@ def can_double(score: MatchScore, cube: int) -> bool:
     return not score.crawford and score.away > cube
 
 
-@cache
+@lru_cache(maxsize=1 << 14)  # keyed by gammon rates too: bounded, as every position has its own
 def _cash_point(
     met: MatchEquityTable, score: MatchScore, rates: tuple[tuple[float, float], tuple[float, float]], cube: int
 ) -> float:
@@ -324,7 +324,7 @@ def _cash_point(
     return 1.0 - _take_point(met, score.flipped(), (rates[1], rates[0]), cube)
 
 
-@cache
+@lru_cache(maxsize=1 << 14)
 def _take_point(
     met: MatchEquityTable, score: MatchScore, rates: tuple[tuple[float, float], tuple[float, float]], cube: int
 ) -> float:

@@ -463,8 +463,13 @@ class CubeBackgammon(Backgammon):
         dice = f.dice if f.dice != (0, 0) else None
         if (dice is None) != (0 in f.dice):
             raise ValueError(f"Match ID {match_id} has one die only: {f.dice}")
-        if f.double_offered and (dice is not None or f.turn == f.player_on_roll):
-            raise ValueError(f"Match ID {match_id}: a double is offered before the roll, to the other player")
+        if f.double_offered and f.turn == f.player_on_roll:
+            raise ValueError(
+                f"Match ID {match_id}: a beaver awaits the doubler's answer (gnubg's beaver); this engine plays"
+                " a beaver at once (cube x4, kept by the beaver): give the position after it"
+            )
+        if f.double_offered and dice is not None:
+            raise ValueError(f"Match ID {match_id}: a double is offered before the roll, yet dice are rolled")
         if not f.double_offered and f.turn != f.player_on_roll:
             raise ValueError(f"Match ID {match_id}: the player to decide is not on roll, yet no double is offered")
         return self.from_position_id(
@@ -682,6 +687,12 @@ class CubeState(BackgammonState):
             text += f"; {LETTERS[w]} wins the match {self.score[w]}-{self.score[1 - w]}"
         return text
 
+    def afterstate_features(self) -> np.ndarray:
+        """The 198 units for the player who has just played, also when the opponent's cube decision comes next."""
+        if self.cube_decision == "double":
+            return self.features(1 - self._turn)
+        return super().afterstate_features()
+
     # -- observation ------------------------------------------------------------------------------
 
     def cube_block(self, player: int) -> list[float]:
@@ -837,8 +848,8 @@ class CubeState(BackgammonState):
 
     def render(self, viewer: int | None = None, color: bool = False, last: Sequence[int] = ()) -> str:
         """The board (see `BackgammonState.render`), the cube and the match score, and the cube decision."""
-        if last and last[0] in CUBE_WORDS:
-            last = ()
+        if (last and last[0] in CUBE_WORDS) or self._turn < 0:
+            last = ()  # a cube action is in the status line; a new game's board has no last play
         lines = super().render(viewer, color, last).split("\n")
         status = lines.pop()
         t, p = self._turn, self._player

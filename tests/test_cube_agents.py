@@ -333,3 +333,17 @@ def test_shipped_met_is_gnubgs_default_table(gnubg):
             assert met.mwc(i + 1, j + 1) == pytest.approx(theirs["pre"][i][j], abs=1e-6)
         # gnubg's loader replaces the file's last post-Crawford entry (25-away: 0.00123) by 0.001181.
         assert met.post[i] == pytest.approx(theirs["post"][0][i], abs=1e-6 if i < 24 else 1e-4)
+
+
+def test_a_cubeless_network_sees_a_cube_afterstate_as_the_cubeless_one():
+    # td's cubeless networks read the first 204 units of a cube game's observation: after the same
+    # play they must be the cubeless game's own afterstate units (the next cube decision is not seen).
+    cubeless = games.make("backgammon")
+    pos = ({6: 5, 8: 3, 13: 5, 24: 2}, {6: 5, 8: 3, 13: 5, 24: 2})
+    for game in (MONEY, MATCH3):
+        a = {t.afterstate.position_id(): t.afterstate for t in game.from_points(*pos, dice=(3, 1)).plays()}
+        b = {t.afterstate.position_id(): t.afterstate for t in cubeless.from_points(*pos, dice=(3, 1)).plays()}
+        assert a.keys() == b.keys()
+        for key, after in a.items():
+            assert after.cube_decision == "double"  # O may double before its roll
+            assert np.array_equal(after.observation(0)[:204], b[key].observation(0))

@@ -33,7 +33,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from importlib import resources
 
 CONTACT_X = 0.68  # gnubg eval.c rContactX (and rCrashedX)
@@ -314,7 +314,7 @@ def can_double(score: MatchScore, cube: int) -> bool:
     return not score.crawford and score.away > cube
 
 
-@cache
+@lru_cache(maxsize=1 << 14)  # keyed by gammon rates too: bounded, as every position has its own
 def _cash_point(
     met: MatchEquityTable, score: MatchScore, rates: tuple[tuple[float, float], tuple[float, float]], cube: int
 ) -> float:
@@ -324,7 +324,7 @@ def _cash_point(
     return 1.0 - _take_point(met, score.flipped(), (rates[1], rates[0]), cube)
 
 
-@cache
+@lru_cache(maxsize=1 << 14)
 def _take_point(
     met: MatchEquityTable, score: MatchScore, rates: tuple[tuple[float, float], tuple[float, float]], cube: int
 ) -> float:
@@ -378,6 +378,28 @@ def match_take_point(
     drop = _outcome_mwc(met, score, -cube)
     win, lose = _mwc_win_lose(met, score, rates, 2 * cube)  # type: ignore[arg-type]
     return (drop - lose) / (win - lose) if win > lose else 0.0
+
+
+@dataclass(frozen=True)
+class MatchPoints:
+    """The player's take points (dead and live cube) against a double of `cube`, and its own live cash point."""
+
+    take_dead: float
+    take_live: float
+    cash: float  # above it the player's double is dropped (1: the player cannot usefully double)
+
+
+def match_points(
+    probs: Probabilities, score: MatchScore, cube: int, met: MatchEquityTable | None = None
+) -> MatchPoints:
+    """Take and cash points at a match score (gammon rates from `probs`): the match doubling window's ends."""
+    met = met or MatchEquityTable.load()
+    rates = tuple(tuple(round(r, 6) for r in side) for side in probs.gammon_rates())
+    return MatchPoints(
+        match_take_point(probs, score, cube, met),
+        match_take_point(probs, score, cube, met, live=True),
+        _cash_point(met, score, rates, cube),  # type: ignore[arg-type]
+    )
 
 
 def match_cube(

@@ -20,18 +20,24 @@ name); worker-side caches (agents, networks) are keyed by what they were built f
 
 - `LocalBackend`: a spawn pool from `training.processes.spawn_pool` (workers ignore SIGINT),
   started on first use; `put` returns the object itself (pickled with each chunk, as before).
+  A worker that dies (killed, out of memory) stops the map with `WORKER_LOST` (a pool would
+  replace it and wait forever for its task).
 - `RayBackend`: one Ray task per chunk (`num_cpus=1`, `max_retries`: a worker that dies
   mid-task — killed, out of memory, its node lost — has the task run again elsewhere; an
   exception raised by `fn` is not retried), at most `workers` in flight (0: every CPU the
   cluster offers); `put` is `ray.put`, so weights go to the object store once per iteration
-  and a node fetches them once. The driver connects with `ray.init(address)`: no address
+  and a node fetches them once. While it waits, the driver checks every second that the head
+  node's GCS still answers (`alive`): a dead head node is `RAY_LOST` within seconds, where Ray
+  alone would hang a minute and then end the process. The driver connects with `ray.init(address)`: no address
   finds a running local cluster (`RAY_ADDRESS`, or the latest `ray start` on this machine)
   and else starts one on this machine; `auto` requires a running one; `HOST:PORT` names it.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import socket
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
@@ -40,6 +46,11 @@ from training.processes import spawn_pool
 BACKENDS = ("local", "ray")
 RAY_MISSING = "--backend ray needs Ray: pip install 'selfplay[ray]'"
 RAY_LOST = "the Ray cluster is gone ({error}); start it again and rerun with --resume (finished work is kept)"
+WORKER_LOST = (
+    "a worker process died (exit code {code}: killed, or out of memory); rerun with --resume (finished work is kept)"
+)
+WAIT_POLL_S = 1.0  # how often a waiting driver checks that the head node is there
+GCS_PROBE_TIMEOUT_S = 5.0
 
 
 def check_backend(backend: str) -> None:
@@ -142,12 +153,26 @@ class LocalBackend(Backend):
     def __init__(self, workers: int):
         self.workers = workers if workers > 0 else (os.cpu_count() or 1)
         self.pool: Any = None
+        self.processes: list[multiprocessing.Process] = []
 
     def _map(self, fn: Callable[..., Any], items: Iterable[Any], shared: tuple[Any, ...], chunk: int) -> Iterator:
         if self.pool is None:
+            before = set(multiprocessing.active_children())
             self.pool = spawn_pool(self.workers)
-        for start, results in self.pool.imap_unordered(_LocalChunk(fn, shared), _chunks(items, chunk)):
-            for k, result in enumerate(results):
+            self.processes = [p for p in multiprocessing.active_children() if p not in before]
+        results = self.pool.imap_unordered(_LocalChunk(fn, shared), _chunks(items, chunk))
+        while True:
+            try:
+                start, chunk_results = results.next(timeout=WAIT_POLL_S)
+            except StopIteration:
+                return
+            except multiprocessing.TimeoutError:
+                # The pool replaces a worker that dies but loses its task: waiting would never end.
+                dead = [p for p in self.processes if not p.is_alive()]
+                if dead:
+                    raise RuntimeError(WORKER_LOST.format(code=dead[0].exitcode)) from None
+                continue
+            for k, result in enumerate(chunk_results):
                 yield start + k, result
 
     def close(self) -> None:
@@ -189,8 +214,30 @@ class RayBackend(Backend):
         cpus = int(self.ray.cluster_resources().get("CPU", 1))
         self.workers = workers if workers > 0 else max(cpus, 1)
         self.remote = self.ray.remote(num_cpus=1, max_retries=max_retries, retry_exceptions=False)(_run_chunk)
+        self.gcs = self.ray.get_runtime_context().gcs_address  # HOST:PORT of the head node's GCS
+
+    def alive(self) -> bool:
+        """Whether the head node's GCS still takes connections (a dead head makes Ray's own calls hang a minute)."""
+        host, _, port = self.gcs.rpartition(":")
+        try:
+            with socket.create_connection((host, int(port)), timeout=GCS_PROBE_TIMEOUT_S):
+                return True
+        except OSError:
+            return False
+
+    def check_alive(self) -> None:
+        """RuntimeError (RAY_LOST) when the head node is gone."""
+        if not self.alive():
+            raise RuntimeError(RAY_LOST.format(error=f"its head node at {self.gcs} does not answer"))
+
+    def get(self, ref: Any) -> Any:
+        """ray.get(ref), watching the head node while it waits (RAY_LOST if it goes)."""
+        while not self.ray.wait([ref], timeout=WAIT_POLL_S)[0]:
+            self.check_alive()
+        return self.ray.get(ref)
 
     def put(self, obj: Any) -> Any:
+        self.check_alive()
         return self.ray.put(obj)
 
     def _map(self, fn: Callable[..., Any], items: Iterable[Any], shared: tuple[Any, ...], chunk: int) -> Iterator:
@@ -205,13 +252,18 @@ class RayBackend(Backend):
             while pending:
                 yield from self._collect(pending)
         finally:
-            for ref in pending:  # the caller stopped early (SPRT) or something failed
-                ray.cancel(ref, force=True)
+            if pending and self.alive():  # the caller stopped early (SPRT) or something failed
+                for ref in pending:
+                    ray.cancel(ref, force=True)
 
     def _collect(self, pending: dict[Any, int]) -> Iterator[tuple[int, Any]]:
         ray = self.ray
         try:
-            done, _ = ray.wait(list(pending), num_returns=1)
+            done: list[Any] = []
+            while not done:  # poll, so a dead head node is noticed in seconds (Ray itself waits 60 s, then exits)
+                done, _ = ray.wait(list(pending), num_returns=1, timeout=WAIT_POLL_S)
+                if not done:
+                    self.check_alive()
             start = pending.pop(done[0])
             results = ray.get(done[0])
         except ray.exceptions.RayTaskError as e:  # fn raised: its own exception (ValueError...), not retried

@@ -47,7 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     config.add_flags(p, AlphaZeroConfig, skip=("game", "device"))
     config.add_set_option(p, "mcts.sims=64")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last finished iteration")
-    p.add_argument("--device", choices=("cpu", "cuda"), default=None, help="training device (cuda only if available)")
+    p.add_argument(
+        "--device", choices=("cpu", "cuda", "mps"), default=None,
+        help="training and self-play inference device (cpu if this machine lacks it)",
+    )  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 

@@ -48,6 +48,9 @@ class SearchConfig:
     """playout-cap randomisation: probability that a move is a full search; only full searches become samples"""
 
 
+INFERENCE = ("auto", "local", "server")
+
+
 @dataclass
 class SelfPlayConfig:
     """How the games are generated."""
@@ -72,6 +75,14 @@ class SelfPlayConfig:
     """add every sample under the game's symmetries (when it has any)"""
     cache_size: int = 200_000
     """network evaluations cached by position key within one iteration (0: no cache)"""
+    inference: str = "auto"
+    """where the leaves are evaluated: local (each worker runs its own copy of the network), server (one inference server on `device` batches every worker's leaves), auto (server when `device` is not cpu, else local)"""
+    max_batch: int = 256
+    """inference server: the most positions in one forward pass (a request larger than this is split)"""
+    max_wait_ms: float = 2.0
+    """inference server: how long the first request of a batch waits for more before the batch runs"""
+    fixed_batch: bool = True
+    """inference server: pad every forward pass to max_batch positions, so a position's result never depends on what it was batched with (reproducible samples; costs compute on a CPU)"""
 
 
 @dataclass
@@ -137,7 +148,7 @@ class AlphaZeroConfig:
     seed: int = 0
     """seed of everything: self-play, sampling, initial weights, evaluation"""
     device: str = "cpu"
-    """cpu or cuda for training (cuda only if available); self-play workers run on the CPU"""
+    """cpu, cuda or mps: training, and self-play inference (selfplay.inference); a device this machine lacks falls back to cpu"""
     threads: int = 1
     """torch threads of the training process (0: torch's default; workers always use 1)"""
     tensorboard: bool = False
@@ -156,7 +167,7 @@ class AlphaZeroConfig:
         """ValueError naming the first field out of range."""
         checks = [
             (self.iterations >= 1, "iterations must be >= 1"),
-            (self.device in ("cpu", "cuda"), "device must be cpu or cuda"),
+            (self.device in ("cpu", "cuda", "mps"), "device must be cpu, cuda or mps"),
             (self.threads >= 0, "threads must be >= 0"),
             (self.backend in ("local", "ray"), "backend must be local or ray"),
             (self.net.channels >= 1 and self.net.blocks >= 0, "net.channels must be >= 1 and net.blocks >= 0"),
@@ -166,6 +177,12 @@ class AlphaZeroConfig:
             (self.selfplay.games >= 1, "selfplay.games must be >= 1"),
             (self.selfplay.workers >= 0, "selfplay.workers must be >= 0"),
             (self.selfplay.parallel_games >= 1, "selfplay.parallel_games must be >= 1"),
+            (
+                self.selfplay.inference in INFERENCE,
+                f"selfplay.inference must be one of {', '.join(INFERENCE)}, got {self.selfplay.inference!r}",
+            ),
+            (self.selfplay.max_batch >= 1, "selfplay.max_batch must be >= 1"),
+            (self.selfplay.max_wait_ms >= 0, "selfplay.max_wait_ms must be >= 0"),
             (0.0 <= self.selfplay.value_target_mix <= 1.0, "selfplay.value_target_mix must be in [0, 1]"),
             (
                 0.0 <= self.selfplay.resign_disabled_fraction <= 1.0,
@@ -182,6 +199,11 @@ class AlphaZeroConfig:
         for ok, message in checks:
             if not ok:
                 raise ValueError(message)
+
+    def uses_server(self, device: str) -> bool:
+        """Whether self-play evaluates its leaves in an inference server on `device` (the resolved one; auto: not cpu)."""
+        mode = self.selfplay.inference
+        return mode == "server" or (mode == "auto" and device != "cpu")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (TOML tables for the sections)."""

@@ -33,7 +33,7 @@ from training import checkpoints
 from training.alphazero import buffer as replay
 from training.alphazero.config import AlphaZeroConfig, check_resumable, to_toml
 from training.alphazero.evaluation import minimax_agreement
-from training.alphazero.net import l2_penalty, make_net, state_dict_numpy
+from training.alphazero.net import l2_penalty, make_net, resolve_device, state_dict_numpy
 from training.alphazero.selfplay import SelfPlayPool
 from training.evaluation import EvalRequest, Evaluator, Opponent
 from training.run import RunFolder
@@ -84,7 +84,7 @@ def train_run(
     run.check(resume)
     out = run.path
     game = games.make(cfg.game)
-    device = cfg.device if cfg.device == "cpu" or torch.cuda.is_available() else "cpu"
+    device = resolve_device(cfg.device)  # self-play resolves it the same way (SelfPlayPool)
     latest_path, best_path = run.latest, run.best
     buffer_dir = out / "buffer"
     if cfg.threads:
@@ -249,7 +249,7 @@ def evaluate_iteration(
         for name, summary in report.matches.items():
             result[name] = summary.as_dict()
     if cfg.eval.minimax_check:
-        agreement = minimax_agreement(game, net)
+        agreement = minimax_agreement(game, net, str(next(net.parameters()).device))
         result["argmax_optimal"] = agreement.fraction
         result["positions"] = agreement.positions
     if report is not None and it in report.elo:

@@ -123,16 +123,16 @@ def encode(states: Sequence[State]) -> tuple[np.ndarray, np.ndarray]:
     return obs, mask
 
 
-class NetEvaluator:
-    """The mcts evaluator over a PolicyValueNet: priors [N, A] (softmax over legal), values [N].
+class CachedEvaluator:
+    """The mcts evaluator protocol over some `infer(obs, mask)`: priors [N, A] (softmax over legal), values [N].
 
     Evaluations are cached by `state.key()` (at most `cache_size`; the cache is cleared when full),
-    so load new weights into a new evaluator. Time spent encoding and in the network is counted.
+    so load new weights into a new evaluator. Time spent encoding and inferring is counted.
+    Subclasses supply `infer`: the network in this process (`NetEvaluator`) or an inference server
+    (`training.alphazero.inference.ServerEvaluator`).
     """
 
-    def __init__(self, net: PolicyValueNet, device: str = "cpu", cache_size: int = 0):
-        self.net = net.eval()
-        self.device = torch.device(device)
+    def __init__(self, cache_size: int = 0):
         self.cache_size = cache_size
         self.cache: dict[object, tuple[np.ndarray, float]] = {}
         self.encode_seconds = 0.0
@@ -176,11 +176,43 @@ class NetEvaluator:
                     self.cache[k] = (p[j], float(v[j]))
         return priors, values
 
-    @torch.inference_mode()
+    def infer(self, obs: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Encoded states [N, *shape], legal masks [N, A] -> (softmax priors [N, A] float32, values [N] float64)."""
+        raise NotImplementedError
+
+
+class NetEvaluator(CachedEvaluator):
+    """The mcts evaluator over a PolicyValueNet in this process (the net must already be on `device`)."""
+
+    def __init__(self, net: PolicyValueNet, device: str = "cpu", cache_size: int = 0):
+        super().__init__(cache_size)
+        self.net = net.eval()
+        self.device = torch.device(device)
+
     def infer(self, obs: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The network on encoded states: (softmax priors [N, A], values [N])."""
-        logits, value = self.net(torch.from_numpy(obs).to(self.device), torch.from_numpy(mask).to(self.device))
-        return torch.softmax(logits, dim=-1).cpu().numpy(), value.double().cpu().numpy()
+        return forward(self.net, self.device, obs, mask)
+
+
+@torch.inference_mode()
+def forward(
+    net: PolicyValueNet, device: torch.device, obs: np.ndarray, mask: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One forward pass of `net` (in eval mode, on `device`): (softmax priors [N, A] float32, values [N] float64)."""
+    logits, value = net(torch.from_numpy(obs).to(device), torch.from_numpy(mask).to(device))
+    return torch.softmax(logits, dim=-1).cpu().numpy(), value.double().cpu().numpy()
+
+
+DEVICES = ("cpu", "cuda", "mps")
+
+
+def resolve_device(name: str) -> str:
+    """The device `name` if this machine has it, else "cpu" (cuda/mps asked for but absent)."""
+    if name == "cuda" and torch.cuda.is_available():
+        return "cuda"
+    if name == "mps" and getattr(torch.backends, "mps", None) is not None and torch.backends.mps.is_available():
+        return "mps"
+    return "cpu"
 
 
 def count_parameters(net: nn.Module) -> int:

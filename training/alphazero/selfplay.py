@@ -3,8 +3,14 @@
 `play_games(...)` plays a chunk of games and returns its training samples: (observation from
 the mover's view, MCTS policy target [A], value target), augmented with `game.symmetries`.
 `SelfPlayPool` hands chunks to W workers through `training.parallel` (local processes spawned
-once, or Ray tasks; the iteration's weights as numpy arrays go out once per iteration) and puts
-the results back in chunk order, so the samples are the same whatever W and the backend are. Every game draws from its own seeded generator.
+once, or Ray tasks) and puts the results back in chunk order, so the samples are the same
+whatever W and the backend are. Every game draws from its own seeded generator.
+
+Where the network runs (`selfplay.inference`): `local` — each worker holds a copy on the run's
+device (the iteration's weights as numpy arrays go out once per iteration: `Backend.put`);
+`server` — one inference server (training/alphazero/inference.py) holds it on the device, gets
+the weights once per iteration and batches every worker's leaves; `auto` — the server when the
+device is not the CPU (docs/distributed.md, "GPU settings", says why).
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ import random
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import torch
@@ -23,7 +30,15 @@ from games import State
 from games.base import sample_outcome
 from mcts import MCTSConfig, SearchResult, Tree, search_batch
 from training.alphazero.config import AlphaZeroConfig
-from training.alphazero.net import NetEvaluator, PolicyValueNet, load_numpy_state, make_net
+from training.alphazero.inference import ServerEvaluator, ServerStats, start_server
+from training.alphazero.net import (
+    CachedEvaluator,
+    NetEvaluator,
+    PolicyValueNet,
+    load_numpy_state,
+    make_net,
+    resolve_device,
+)
 from training.parallel import make_backend
 from training.threads import torch_threads
 
@@ -83,10 +98,13 @@ class Stats:
     encode_seconds: float = 0.0
     evaluations: int = 0
     game_length_sum: int = 0
+    server: ServerStats | None = None  # the inference server's counters (set once per iteration, not summed)
 
     def add(self, other: Stats) -> None:
         """Accumulate another chunk's stats."""
         for name in self.__dataclass_fields__:
+            if name == "server":
+                continue
             a, b = getattr(self, name), getattr(other, name)
             setattr(self, name, [x + y for x, y in zip(a, b, strict=True)] if isinstance(a, list) else a + b)
 
@@ -94,7 +112,7 @@ class Stats:
         """Metrics for metrics.jsonl."""
         tree = max(self.seconds - self.net_seconds - self.encode_seconds, 0.0)
         total = self.seconds or 1.0
-        return {
+        summary = {
             "games": self.games,
             "decisions": self.decisions,
             "samples": self.samples,
@@ -113,6 +131,9 @@ class Stats:
             "share_tree_engine": tree / total,
             "evaluations": self.evaluations,
         }
+        if self.server is not None:
+            summary.update(self.server.as_dict())
+        return summary
 
 
 @dataclass
@@ -154,16 +175,23 @@ def augment(
 
 def play_games(
     game: games.Game,
-    net: PolicyValueNet,
+    net: PolicyValueNet | CachedEvaluator,
     cfg: AlphaZeroConfig,
     n_games: int,
     seed: int,
     on_game: Callable[[], None] | None = None,
 ) -> tuple[Samples, Stats]:
-    """Play `n_games` (G = cfg.selfplay.parallel_games at once) and return their samples and stats."""
+    """Play `n_games` (G = cfg.selfplay.parallel_games at once) and return their samples and stats.
+
+    `net` is a network (evaluated here, on the device its weights are on) or a fresh evaluator
+    (an inference server's `ServerEvaluator`).
+    """
     sp, m = cfg.selfplay, cfg.mcts
     master = random.Random(seed)
-    evaluator = NetEvaluator(net, "cpu", cache_size=sp.cache_size)
+    if isinstance(net, CachedEvaluator):
+        evaluator = net
+    else:
+        evaluator = NetEvaluator(net, str(next(net.parameters()).device), cache_size=sp.cache_size)
     full = search_config(cfg, m.sims)
     fast = search_config(cfg, m.fast_sims, noise=False) if m.fast_sims > 0 else None
     stats = Stats()
@@ -291,17 +319,24 @@ def play_games(
 _worker_net: dict[tuple, PolicyValueNet] = {}
 
 
-def _play_chunk(task: tuple, weights: dict[str, np.ndarray]) -> tuple[Samples, Stats]:
-    """Worker entry: (chunk index, game name, config dict, n_games, seed) and the iteration's weights -> samples."""
+def _play_chunk(task: tuple, shared: dict[str, np.ndarray] | Any) -> tuple[Samples, Stats]:
+    """Worker entry: (chunk index, game name, config dict, n_games, seed) and the iteration's weights -> samples.
+
+    `shared` is the weights (a network in this worker, on the run's device when this machine has it)
+    or an inference server's address (`connect()`: this worker's leaves go there).
+    """
     _, game_name, cfg_dict, n_games, seed = task
     torch_threads(1)
     cfg = AlphaZeroConfig.from_dict(cfg_dict)
     game = games.make(game_name)
-    key = (game_name, cfg.net.channels, cfg.net.blocks, cfg.net.value_hidden)
+    if hasattr(shared, "connect"):
+        return play_games(game, ServerEvaluator(shared.connect(), cfg.selfplay.cache_size), cfg, n_games, seed)
+    device = resolve_device(cfg.device)
+    key = (game_name, cfg.net.channels, cfg.net.blocks, cfg.net.value_hidden, device)
     net = _worker_net.get(key)
     if net is None:
-        net = _worker_net[key] = make_net(game, cfg.net)
-    load_numpy_state(net, weights)
+        net = _worker_net[key] = make_net(game, cfg.net).to(device)
+    load_numpy_state(net, shared)
     return play_games(game, net, cfg, n_games, seed)
 
 
@@ -314,7 +349,8 @@ class SelfPlayPool:
     """This process (local, W = 1) or a backend's W workers (local processes, Ray tasks) playing chunks of games."""
 
     def __init__(self, workers: int, backend: str = "local", ray_address: str | None = None):
-        self.backend = None
+        self.backend: Any = None
+        self.server: Any = None
         if backend == "local" and workers == 0:
             workers = os.cpu_count() or 1
         if backend == "local" and workers == 1:
@@ -333,24 +369,32 @@ class SelfPlayPool:
     ) -> tuple[Samples, Stats]:
         """cfg.selfplay.games games in chunks of parallel_games (one seed each), samples in chunk order.
 
-        The weights travel once per call (`Backend.put`: the Ray object store), not once per chunk.
+        The weights travel once per call: to the inference server (`cfg.uses_server`; started on
+        the first call, on the run's device), or to the workers (`Backend.put`: the Ray object
+        store), not once per chunk.
         """
         sizes = chunk_sizes(cfg.selfplay.games, cfg.selfplay.parallel_games)
         if len(seeds) < len(sizes):
             raise ValueError(f"{len(sizes)} chunks need as many seeds, got {len(seeds)}")
         tasks = [(i, game.name, cfg.to_dict(), n, seeds[i]) for i, n in enumerate(sizes)]
         out: dict[int, tuple[Samples, Stats]] = {}
+        payload: Any = weights
+        if cfg.uses_server(resolve_device(cfg.device)):
+            if self.server is None:
+                self.server = start_server(self.backend, game, cfg, resolve_device(cfg.device))
+            self.server.load(weights)
+            payload = self.server.spec
         if self.backend is None:
             threads = torch.get_num_threads()
             try:
                 for t in tasks:
-                    out[t[0]] = _play_chunk(t, weights)
+                    out[t[0]] = _play_chunk(t, payload)
                     if progress:
                         progress(t[3])
             finally:
                 torch_threads(threads)
         else:
-            shared = self.backend.put(weights)
+            shared = self.backend.put(payload) if payload is weights else payload
             for i, r in self.backend.map(_play_chunk, tasks, shared=(shared,)):
                 out[i] = r
                 if progress:
@@ -359,10 +403,15 @@ class SelfPlayPool:
         total = Stats()
         for _, s in parts:
             total.add(s)
+        if self.server is not None and payload is not weights:
+            total.server = self.server.stats()
         return Samples.concat([s for s, _ in parts], game.observation_shape, game.num_actions), total
 
     def close(self) -> None:
-        """Stop the workers."""
+        """Stop the workers and the inference server."""
+        if self.server is not None:
+            self.server.close()
+            self.server = None
         if self.backend is not None:
             self.backend.close()
             self.backend = None

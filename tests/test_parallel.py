@@ -6,10 +6,15 @@ error is tested by making `import ray` fail.
 """
 
 import os
+import shutil
 import signal
+import socket
+import subprocess
 import sys
+import tempfile
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +29,7 @@ from training import checkpoints
 from training.alphazero.config import load_config
 from training.alphazero.net import make_net, state_dict_numpy
 from training.alphazero.selfplay import SelfPlayPool
-from training.parallel import RAY_MISSING, LocalBackend, make_backend
+from training.parallel import RAY_MISSING, WORKER_LOST, LocalBackend, RayBackend, make_backend
 from training.td import TDConfig, train
 from training.td.checkpoint import restore_run
 
@@ -174,6 +179,56 @@ def test_alphazero_run_reaches_the_same_weights_and_games_with_ray(tmp_path, ray
     assert moves(tmp_path / "local") == moves(tmp_path / "ray")
 
 
+TINY_AZ = ["mcts.sims=6", "selfplay.games=6", "selfplay.parallel_games=2", "net.channels=8", "net.blocks=1",
+           "net.value_hidden=8"]  # fmt: skip
+
+
+@needs_ray
+def test_ray_inference_actor_gives_the_samples_of_the_local_server(ray_cluster, monkeypatch):
+    game = games.make("tictactoe")
+    cfg = load_config(None, [*TINY_AZ, 'selfplay.inference="server"'])
+    weights = state_dict_numpy(make_net(game, cfg.net, seed=0))
+    results = {}
+    for name, (workers, backend) in {"local server": (1, "local"), "ray actor": (2, "ray")}.items():
+        pool = SelfPlayPool(workers, backend)
+        try:
+            results[name] = pool.play(game, cfg, weights, seeds=[11, 12, 13])
+        finally:
+            pool.close()
+    (a, sa), (b, sb) = results["local server"], results["ray actor"]
+    assert sa.decisions == sb.decisions and sb.server.requests >= sb.server.passes >= 1
+    for field in ("obs", "policy", "value", "legal"):
+        assert getattr(a, field).tobytes() == getattr(b, field).tobytes(), field
+
+
+@needs_ray
+def test_weights_go_to_the_object_store_once_per_iteration(ray_cluster, monkeypatch):
+    game = games.make("tictactoe")
+    cfg = load_config(None, TINY_AZ)  # 3 chunks: 3 tasks
+    weights = state_dict_numpy(make_net(game, cfg.net, seed=0))
+    puts, shared_args = [], []
+    real_put, real_map = RayBackend.put, RayBackend.map
+
+    def put(self, obj):
+        puts.append(obj)
+        return real_put(self, obj)
+
+    def map_(self, fn, items, shared=(), **kw):
+        shared_args.append(shared)
+        return real_map(self, fn, items, shared=shared, **kw)
+
+    monkeypatch.setattr(RayBackend, "put", put)
+    monkeypatch.setattr(RayBackend, "map", map_)
+    pool = SelfPlayPool(2, "ray")
+    try:
+        for _ in range(2):  # two iterations
+            pool.play(game, cfg, weights, seeds=[1, 2, 3])
+    finally:
+        pool.close()
+    assert len(puts) == 2 and all(p is weights for p in puts)
+    assert all(len(s) == 1 and isinstance(s[0], ray.ObjectRef) for s in shared_args)  # a reference, not the arrays
+
+
 # --- TD: weights after averaged rounds ---------------------------------------------------------------
 
 
@@ -228,6 +283,121 @@ def test_a_killed_ray_worker_has_its_task_retried(tmp_path, ray_cluster):
     with Store(tmp_path / "ray.sqlite") as store:
         assert len(store.games(run="k")) == len(tasks)  # each game once
     assert got == play_into(tmp_path / "ref.sqlite", tasks, workers=1)
+
+
+def die_on_three(x):
+    if x == 3:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return x
+
+
+def test_a_killed_local_worker_is_a_one_line_error_not_a_hang():
+    with LocalBackend(2) as pool:
+        with pytest.raises(RuntimeError) as err:
+            list(pool.map(die_on_three, range(6)))
+    message = str(err.value)
+    assert message == WORKER_LOST.format(code=-signal.SIGKILL) and "\n" not in message
+
+
+# --- a dead head node: one line, the run folder intact, --resume finishes the run ---------------------
+
+REPO = Path(__file__).resolve().parents[1]
+RAY_CLI = Path(sys.executable).with_name("ray")
+HEAD_SETS = [*AZ_SETS[1:], "iterations=3", "selfplay.workers=2", "eval.workers=1", "train.buffer_size=100000"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_head(temp: str) -> tuple[subprocess.Popen, int]:
+    """A Ray head node in its own process group (so the test can kill the whole cluster), and its port."""
+    port = free_port()
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    head = subprocess.Popen(
+        [str(RAY_CLI), "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
+         f"--temp-dir={temp}", "--block", "--disable-usage-stats"],
+        cwd=REPO, env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120  # a guard against a cluster that never comes up, not a speed target
+    while True:
+        assert head.poll() is None, "ray start failed"
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            return head, port
+        except OSError:
+            assert time.monotonic() < deadline, "the Ray head did not open its port"
+            time.sleep(0.2)
+
+
+def kill_head(head: subprocess.Popen) -> None:
+    try:
+        os.killpg(head.pid, signal.SIGKILL)  # gcs_server, raylet and the workers share the group
+    except ProcessLookupError:
+        pass
+    head.wait()
+
+
+def train_command(out: Path, *extra: str) -> list[str]:
+    args = [sys.executable, "-m", "selfplay", "train", "alphazero", "--game", "tictactoe", "--out", str(out),
+            "--no-progress", *extra]  # fmt: skip
+    for s in HEAD_SETS:
+        args += ["--set", s]
+    return args
+
+
+@needs_ray
+@pytest.mark.slow
+def test_a_dead_head_node_is_one_line_and_resume_finishes_the_run(tmp_path):
+    if ray.is_initialized():  # this test's drivers are subprocesses with clusters of their own
+        ray.shutdown()
+    temp = tempfile.mkdtemp(prefix="ray-", dir="/tmp")  # Ray's socket paths must stay short
+    out, clean = tmp_path / "run", tmp_path / "clean"
+    heads = []
+    try:
+        head, port = start_head(temp)
+        heads.append(head)
+        driver = subprocess.Popen(train_command(out, "--backend", "ray", "--ray-address", f"127.0.0.1:{port}"),
+                                  cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
+        deadline = time.monotonic() + 600  # a guard against a hung run, not a speed target
+        while not (out / "buffer" / "iter-0002.npz").exists():  # iteration 1 is done, 2's self-play saved
+            assert driver.poll() is None, driver.stderr.read()
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        kill_head(head)
+        _, err = driver.communicate(timeout=120)  # the driver notices within seconds; Ray alone waits 60 s
+        assert driver.returncode == 2
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and "Traceback" not in err, err
+        assert lines[0].startswith("selfplay train: error: the Ray cluster is gone (")
+        assert lines[0].endswith("; start it again and rerun with --resume (finished work is kept)")
+        # The run folder holds iteration 1 whole: what --resume needs, nothing half-written.
+        step = checkpoints.load(out / "latest.pt")["step"]
+        assert step in (1, 2)  # the kill lands in iteration 2 (its training or evaluation), rarely after it
+        assert all((out / "checkpoints" / f"iter-{i:04d}.pt").exists() for i in range(step + 1))
+        assert not list(out.rglob("*.tmp"))
+        head, port = start_head(temp)
+        heads.append(head)
+        resumed = subprocess.run(train_command(out, "--resume", "--ray-address", f"127.0.0.1:{port}"),
+                                 cwd=REPO, capture_output=True, text=True, timeout=600)  # fmt: skip
+        assert resumed.returncode == 0, resumed.stderr
+    finally:
+        for head in heads:
+            kill_head(head)
+        shutil.rmtree(temp, ignore_errors=True)
+    # The same run, never interrupted (local: the backend does not change results).
+    assert subprocess.run(train_command(clean), cwd=REPO, capture_output=True, timeout=600).returncode == 0
+    a, b = checkpoints.load(clean / "latest.pt"), checkpoints.load(out / "latest.pt")
+    assert a["step"] == b["step"] == 3
+    rows = (out / "metrics.jsonl").read_text().splitlines()
+    assert len(rows) == 4  # iterations 0 to 3, each once
+    for it in (1, 2, 3):  # the self-play of every iteration, the one the head took down included
+        x, y = np.load(clean / "buffer" / f"iter-{it:04d}.npz"), np.load(out / "buffer" / f"iter-{it:04d}.npz")
+        assert all(x[k].tobytes() == y[k].tobytes() for k in x.files), it
+    for k in a["model"]:  # CPU backward kernels after a reload round differently (test_alphazero_loop)
+        assert torch.allclose(a["model"][k].float(), b["model"][k].float(), atol=1e-4), k
 
 
 # --- no Ray: a one-line error naming the extra -------------------------------------------------------

@@ -211,10 +211,11 @@ class RayBackend(Backend):
 
     def __init__(self, workers: int, address: str | None = None, max_retries: int = 3):
         self.ray = connect_ray(address)
+        self.gcs = self.ray.get_runtime_context().gcs_address  # HOST:PORT of the head node's GCS
+        self.check_alive()  # before asking the GCS anything: a call to a dead one hangs
         cpus = int(self.ray.cluster_resources().get("CPU", 1))
         self.workers = workers if workers > 0 else max(cpus, 1)
         self.remote = self.ray.remote(num_cpus=1, max_retries=max_retries, retry_exceptions=False)(_run_chunk)
-        self.gcs = self.ray.get_runtime_context().gcs_address  # HOST:PORT of the head node's GCS
 
     def alive(self) -> bool:
         """Whether the head node's GCS still takes connections (a dead head makes Ray's own calls hang a minute)."""

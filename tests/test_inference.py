@@ -17,6 +17,7 @@ import pytest
 import torch
 
 import games
+from training.alphazero import selfplay as selfplay_module
 from training.alphazero.config import AlphaZeroConfig, load_config
 from training.alphazero.inference import SERVER_LOST, Batcher, LocalServer, ServerClient, model_args
 from training.alphazero.net import encode, forward, make_net, resolve_device, state_dict_numpy
@@ -248,16 +249,18 @@ def test_selfplay_stops_with_one_line_when_the_server_dies_mid_iteration(workers
 
 def test_close_stops_the_server_and_leaves_no_process(weights):
     cfg = config('selfplay.inference="server"', "selfplay.games=4", "selfplay.parallel_games=2")
+    before = set(multiprocessing.active_children())
     pool = SelfPlayPool(2)
     pool.play(TTT, cfg, weights, seeds=[1, 2])
     server = pool.server
     assert server.process.is_alive() and os.path.exists(server.spec.address)
-    children = set(multiprocessing.active_children())
-    assert server.process in children
+    started = set(multiprocessing.active_children()) - before
+    assert server.process in started and len(started) == 3  # the server and two workers
     pool.close()
     assert not server.process.is_alive() and server.process.exitcode == 0  # asked to stop, not killed
     assert not os.path.exists(server.folder)
-    assert multiprocessing.active_children() == []  # the server and both pool workers are gone
+    assert not any(p.is_alive() for p in started)
+    assert set(multiprocessing.active_children()) - before == set()
 
 
 # --- self-play through the server --------------------------------------------------------------------
@@ -281,6 +284,24 @@ def test_server_selfplay_samples_are_the_same_with_one_or_two_workers(weights, o
     assert sb.server is not None and sb.server.requests >= sb.server.passes >= 1
     row = sb.summary()
     assert row["server_requests"] == sb.server.requests and 0 < row["server_fill"] <= 1
+
+
+def test_the_server_gets_the_weights_once_per_iteration_and_the_workers_never(weights, monkeypatch):
+    loads, payloads = [], []
+    real_load = LocalServer.load
+    monkeypatch.setattr(LocalServer, "load", lambda self, w: (loads.append(w), real_load(self, w)))
+    real_chunk = selfplay_module._play_chunk
+    monkeypatch.setattr(selfplay_module, "_play_chunk", lambda t, p: (payloads.append(p), real_chunk(t, p))[1])
+    cfg = config('selfplay.inference="server"', "selfplay.games=6", "selfplay.parallel_games=2")  # 3 chunks
+    pool = SelfPlayPool(1)
+    try:
+        for _ in range(2):  # two iterations
+            pool.play(TTT, cfg, weights, seeds=[1, 2, 3])
+    finally:
+        pool.close()
+    assert len(loads) == 2 and all(w is weights for w in loads)
+    assert len(payloads) == 6 and all(p == payloads[0] for p in payloads)
+    assert not any(isinstance(p, dict) for p in payloads)  # chunks carry the server's address, not weights
 
 
 def test_auto_inference_is_local_on_the_cpu_and_the_server_elsewhere():

@@ -374,6 +374,9 @@ class LocalServer:
             except RuntimeError:
                 pass
             client.close()
+        stale = _clients.pop(self.spec.address, None)  # this process's own worker-side connection (W = 1)
+        if stale is not None:
+            stale.close()
         self.process.join(5)
         if self.process.is_alive():
             self.process.kill()

@@ -184,7 +184,7 @@ TINY_AZ = ["mcts.sims=6", "selfplay.games=6", "selfplay.parallel_games=2", "net.
 
 
 @needs_ray
-def test_ray_inference_actor_gives_the_samples_of_the_local_server(ray_cluster, monkeypatch):
+def test_ray_inference_actor_gives_the_samples_of_the_local_server(ray_cluster):
     game = games.make("tictactoe")
     cfg = load_config(None, [*TINY_AZ, 'selfplay.inference="server"'])
     weights = state_dict_numpy(make_net(game, cfg.net, seed=0))

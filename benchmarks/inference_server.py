@@ -117,6 +117,9 @@ def main() -> None:
     p.add_argument("--config", default="configs/alphazero-checkers.toml")
     p.add_argument("--repeats", type=int, default=2)
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--ways", default="", help="self-play: comma list of the ways' indices (default: all six)")
+    p.add_argument("--sizes", default="1,16,32,64,256", help="latency: positions per request")
+    p.add_argument("--requests", type=int, default=200, help="latency: requests per size")
     p.add_argument(
         "--set",
         action="append",
@@ -127,7 +130,7 @@ def main() -> None:
     torch_threads(1)
     np.set_printoptions(precision=3)
     if args.part in ("latency", "all"):
-        latency(args.config, [1, 16, 32, 64, 256], repeats=200)
+        latency(args.config, [int(x) for x in args.sizes.split(",")], repeats=args.requests)
     if args.part in ("selfplay", "all"):
         sets = args.set or ["selfplay.games=32", "selfplay.parallel_games=16", "selfplay.max_decisions=40"]
         w = args.workers
@@ -138,9 +141,10 @@ def main() -> None:
             (f"server, {w} workers, max_batch 32, fixed", w, [server, "selfplay.max_batch=32"]),
             (f"server, {w} workers, max_batch 32, unpadded", w, [server, "selfplay.max_batch=32", "selfplay.fixed_batch=false"]),
             (f"server, {w} workers, max_batch 256, fixed", w, [server, "selfplay.max_batch=256"]),
-            ("server, 1 worker, max_batch 16, fixed", 1, [server, "selfplay.max_batch=16"]),
+            ("server, 1 worker, max_batch 16, unpadded", 1, [server, "selfplay.max_batch=16", "selfplay.fixed_batch=false"]),
         ]  # fmt: skip
-        selfplay(args.config, sets, ways, args.repeats)
+        chosen = [ways[int(i)] for i in args.ways.split(",")] if args.ways else ways
+        selfplay(args.config, sets, chosen, args.repeats)
 
 
 if __name__ == "__main__":

@@ -200,7 +200,7 @@ def forward(
 ) -> tuple[np.ndarray, np.ndarray]:
     """One forward pass of `net` (in eval mode, on `device`): (softmax priors [N, A] float32, values [N] float64)."""
     logits, value = net(torch.from_numpy(obs).to(device), torch.from_numpy(mask).to(device))
-    return torch.softmax(logits, dim=-1).cpu().numpy(), value.double().cpu().numpy()
+    return torch.softmax(logits, dim=-1).cpu().numpy(), value.cpu().double().numpy()  # mps has no float64
 
 
 DEVICES = ("cpu", "cuda", "mps")

@@ -4,6 +4,9 @@
 best.pt) and holds the one guard all learners share: a new run refuses a folder holding one,
 `--resume` refuses a folder with nothing to resume, and neither writes anything first.
 
+Every metrics row gets `cpu_s`: the CPU seconds the run has spent so far (`CpuClock`), this process
+and its worker processes, carried across `--resume`d chunks from the last row kept.
+
 `atomic_write(path, data)` and `atomic_target(path)` write into a temporary file beside the
 destination and rename it over the destination only when the write finished, so a crash
 never leaves a half-written checkpoint, table, plot or record behind (and never a temp file).
@@ -54,17 +57,75 @@ def _umask() -> int:
     return mask
 
 
+_PROC = Path("/proc")
+
+
+def process_cpu_seconds() -> float:
+    """CPU seconds (user + system) of this process, its children waited for, and its live descendants.
+
+    `os.times()` (portable) counts this process and the children it has reaped; where Linux's /proc is
+    there, the live descendants (pool workers, a gnubg subprocess) are added from /proc/PID/stat: each
+    one's utime + stime + the cutime + cstime of its own reaped children. Elsewhere a worker counts once
+    it has exited and been joined. Processes on other machines (a Ray cluster) are not counted.
+    """
+    own = os.times()
+    total = own.user + own.system + own.children_user + own.children_system
+    return total + _live_descendants_cpu(os.getpid())
+
+
+def _live_descendants_cpu(root: int) -> float:
+    if not (_PROC / "self" / "stat").is_file():
+        return 0.0
+    children: dict[int, list[int]] = {}
+    ticks: dict[int, int] = {}
+    for entry in _PROC.iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            text = (entry / "stat").read_text()
+        except OSError:  # it exited while we looked
+            continue
+        fields = text[text.rfind(")") + 2 :].split()  # after "pid (comm) ": state, ppid, ... (comm may hold ")")
+        pid, ppid = int(entry.name), int(fields[1])
+        children.setdefault(ppid, []).append(pid)
+        ticks[pid] = sum(int(f) for f in fields[11:15])  # utime, stime, cutime, cstime
+    total, todo = 0, list(children.get(root, []))
+    while todo:
+        pid = todo.pop()
+        total += ticks[pid]
+        todo.extend(children.get(pid, []))
+    return total / os.sysconf("SC_CLK_TCK")
+
+
+class CpuClock:
+    """The CPU seconds a run has spent: `carried` (earlier chunks) + what this process tree spent since it started."""
+
+    def __init__(self, carried: float = 0.0, start: float | None = None):
+        self.carried = float(carried)
+        self.start = process_cpu_seconds() if start is None else start  # the tree's reading when the run began
+        self.last = self.carried
+
+    def seconds(self) -> float:
+        """The run's CPU seconds so far (never less than at the previous call: an orphaned worker leaves the tree)."""
+        self.last = max(self.last, self.carried + process_cpu_seconds() - self.start)
+        return round(self.last, 3)
+
+
 class RunFolder:
     """A learner's run folder: config.toml, metrics.jsonl, checkpoints/iter-N.pt, latest.pt, best.pt.
 
     `open(resume)` is the one guard every learner uses: a new run refuses a folder that already
     holds one, and a resume refuses a folder without the resume point, before anything is written.
+    Its CPU clock starts when the folder object is made (again at `open`); `append_metrics` stamps
+    every row with `cpu_s`, carried on from the last row already in metrics.jsonl (a resume point).
     """
 
     def __init__(self, path: str | Path, marker: str = "latest.pt", width: int = 8):
         self.path = Path(path)
         self.marker = self.path / marker  # the file that says a run is here (and where it resumes from)
         self.width = width  # digits of the step in checkpoint names (AlphaZero: 4, TD: 8)
+        self.clock: CpuClock | None = None  # made at the first row, carrying on from the rows kept
+        self._cpu_at_open = process_cpu_seconds()
 
     @property
     def config(self) -> Path:
@@ -110,14 +171,23 @@ class RunFolder:
         """Check (see `check`), then create the folder."""
         self.check(resume)
         self.path.mkdir(parents=True, exist_ok=True)
+        self._cpu_at_open = process_cpu_seconds()
         return self
 
     def write_config(self, text: str) -> None:
         """Write config.toml (atomically)."""
         atomic_write(self.config, text)
 
+    def cpu_seconds(self) -> float:
+        """The run's CPU seconds so far: the last kept row's `cpu_s` + this process tree's since the folder was opened."""
+        if self.clock is None:
+            rows = self.read_metrics()
+            self.clock = CpuClock(rows[-1].get("cpu_s", 0.0) if rows else 0.0, start=self._cpu_at_open)
+        return self.clock.seconds()
+
     def append_metrics(self, row: dict[str, Any]) -> None:
-        """Append one row to metrics.jsonl."""
+        """Append one row to metrics.jsonl, with `cpu_s` (the run's CPU seconds so far) unless it has one."""
+        row.setdefault("cpu_s", self.cpu_seconds())
         with self.metrics.open("a") as f:
             f.write(json.dumps(row) + "\n")
 

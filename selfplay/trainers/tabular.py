@@ -1,7 +1,8 @@
 """`selfplay train tabular`: MC, TD(0), n-step TD, TD(λ), SARSA, Q-learning; and the `tabular:PATH` agent.
 
 Each method's run goes to OUT/<method>/: config.toml, metrics.jsonl (one exact evaluation
-every --eval-every games) and table.npz (playable as `tabular:OUT/<method>/table.npz`);
+every --eval-every games, with the run's CPU seconds `cpu_s`), checkpoints/table-NNNNNNNN.npz
+(the greedy table at each of those measurements) and table.npz (playable as `tabular:OUT/<method>/table.npz`);
 one PNG compares the methods' learning curves. A method's folder that already holds a run
 is refused before any method trains (choose another --out).
 """
@@ -111,6 +112,11 @@ def run(args: argparse.Namespace) -> int:
             if row:
                 bar.set_postfix(optimal=f"{row['optimal_fraction']:.3f}", vs_random=f"{row['random_win']:.3f}")
 
+        def snapshot(games_done: int, space: Any, q: Any, folder: Any = folder, cfg: Any = cfg) -> None:
+            folder.checkpoints.mkdir(exist_ok=True)
+            meta = {"method": cfg.method, "config": config_dict(cfg), "games": games_done, "opponent": opponent_spec}
+            save_table(folder.checkpoints / f"table-{games_done:08d}.npz", space, q, meta)
+
         t0 = time.perf_counter()
         result = train(
             game,
@@ -119,6 +125,7 @@ def run(args: argparse.Namespace) -> int:
             metrics_path=folder.metrics,
             progress=progress,
             max_states=args.max_states,
+            snapshot=snapshot,
         )
         wall = time.perf_counter() - t0
         last = result.curve[-1]

@@ -36,6 +36,7 @@ import numpy as np
 
 from games import CHANCE, TERMINAL, Game
 from training import config
+from training.run import CpuClock
 from training.tabular.dp import named_opponent, solve
 from training.tabular.mdp import Policy, build_mdp, outcome_probabilities
 from training.tabular.space import MAX_STATES, StateSpace, enumerate_states, lift_index, lift_q
@@ -137,10 +138,14 @@ def train(
     metrics_path: str | Path | None = None,
     progress: Callable[[int, dict[str, Any] | None], None] | None = None,
     max_states: int = MAX_STATES,
+    snapshot: Callable[[int, StateSpace, np.ndarray], None] | None = None,
 ) -> TrainResult:
-    """Learn a table by `cfg.method` from `cfg.games` games; `opponent` overrides `cfg.opponent`'s policy."""
+    """Learn a table by `cfg.method` from `cfg.games` games; `opponent` overrides `cfg.opponent`'s policy.
+
+    `snapshot(games, full_space, q)` receives the greedy table ([N, A] over the full space) at every measurement.
+    """
     cfg.check()
-    t_start = time.perf_counter()
+    t_start, clock = time.perf_counter(), CpuClock()
     rng = random.Random(cfg.seed)
 
     # --- The state space the learner indexes, and how it is measured -------------------------
@@ -259,8 +264,12 @@ def train(
     with open(metrics_path, "w") if metrics_path else contextlib.nullcontext() as out:
 
         def measure(g: int) -> dict[str, Any]:
-            row = {"method": cfg.method, "games": g, "epsilon": round(epsilon(g), 6), **evaluate(greedy_table())}
+            q = greedy_table()
+            row = {"method": cfg.method, "games": g, "epsilon": round(epsilon(g), 6), **evaluate(q)}
             row["wall_s"] = round(time.perf_counter() - t_start, 3)
+            row["cpu_s"] = clock.seconds()
+            if snapshot:
+                snapshot(g, full, q)
             curve.append(row)
             if out:
                 out.write(json.dumps(row) + "\n")

@@ -12,6 +12,7 @@ BENCHMARKS = (
     "selfplay.bench.arena",
     "selfplay.bench.checkers",
     "selfplay.bench.backgammon",
+    "selfplay.bench.families",
 )
 
 

@@ -125,3 +125,13 @@ def test_bad_flags_are_one_line_errors(tmp_path, capsys):
     assert "no committed config for tabular on checkers" in capsys.readouterr().err
     assert main(["bench", "families", "--game", "tictactoe", "--agent", "a=random", "--budget", "b=10"]) == 2
     assert "--budget b: no --agent has that label" in capsys.readouterr().err
+
+
+def test_a_live_runs_half_written_last_row_is_left_out_and_a_bad_row_named(tmp_path):
+    write_run(tmp_path / "td", [{"games": 0, "cpu_s": 1.0}], ["iter-00000000.pt", "iter-00000010.pt"])
+    with (tmp_path / "td" / "metrics.jsonl").open("a") as f:
+        f.write('{"games": 10, "cpu')  # the trainer is writing it
+    assert [p.step for p in read_points("td", tmp_path / "td", az_sims=0)] == [0]
+    (tmp_path / "td" / "metrics.jsonl").write_text('{"games": 0}\nnot json\n')
+    with pytest.raises(ValueError, match=r"metrics.jsonl:2: not a JSON row"):
+        read_points("td", tmp_path / "td", az_sims=0)

@@ -125,16 +125,33 @@ def checkpoint_of(learner: str, folder: Path, step: int) -> Path:
     return RunFolder(folder, width=info.width).checkpoint(step)
 
 
+def read_rows(path: Path) -> list[dict]:
+    """The rows of a metrics.jsonl, leaving out a last line still being written by a live run."""
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: cannot read it ({e})") from None
+    lines = text.splitlines()
+    if lines and not text.endswith("\n"):
+        lines.pop()  # a live run has not finished writing it
+    rows = []
+    for n, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{path}:{n}: not a JSON row ({e.msg})") from None
+    return rows
+
+
 def read_points(learner: str, path: Path, az_sims: int) -> list[Point]:
     """Every checkpoint of the run in `path` that has a metrics row, with its games and CPU seconds."""
     if learner not in LEARNERS:
         raise ValueError(f"unknown learner {learner!r}; known: {', '.join(LEARNERS)}")
     folder = run_folder(learner, path)
     info = LEARNERS[learner]
-    try:
-        rows = RunFolder(folder).read_metrics()
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ValueError(f"{folder / 'metrics.jsonl'}: not JSON lines ({e})") from None
+    rows = read_rows(folder / "metrics.jsonl")
     points, games_so_far = [], 0
     for row in rows:
         if info.step not in row:

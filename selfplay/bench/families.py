@@ -28,7 +28,6 @@ import games
 from selfplay.agents import make_agent
 from selfplay.arena import ratings
 from selfplay.arena.evaluate import play_scheduled
-from selfplay.arena.plots import draw_curves
 from selfplay.arena.runner import Task, make_task, parse_openings, run_key
 from selfplay.arena.store import Store
 from training.run import RunFolder, atomic_target, atomic_write
@@ -282,8 +281,9 @@ def play_and_rate(family: Family, db: Path, n_games: int, seed: int, openings: s
     with Store(db) as store:
         todo = len(tasks) - len(store.done(key) & {(t.pairing, t.game_index) for t in tasks})
         print(f"{family.game}: {len(pairs)} pairings x {n_games} games, {todo} to play -> {db}", flush=True)
+        every = max(200, todo // 10)
         for n, _ in enumerate(play_scheduled(store, key, tasks, workers), 1):
-            if n % 200 == 0:
+            if n % every == 0:
                 print(f"  {n}/{todo} games", flush=True)
         table = ratings.fit(store, family.game, anchor=ident[family.fixed[0].spec])
     by_identity = {r.agent: r for r in table.ratings}
@@ -335,20 +335,42 @@ def markdown(family: Family) -> str:
 
 
 def plot(family: Family, path: Path, title: str) -> Path:
-    """Elo (± 95 %) against training CPU-hours (log scale), one line per learner, fixed agents as horizontal lines."""
+    """Elo (± 95 %) against training CPU-hours (log scale): a line per learner, a point per fixed agent with a
+    budget, a horizontal line per anchor (and per fixed agent without one)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    curves, notes = {}, []
+    fig, ax = plt.subplots(figsize=(10, 5.5))
+    colours = [plt.get_cmap("tab10")(i) for i in range(10)] + [plt.get_cmap("Dark2")(i) for i in range(8)]
+    markers = "os^vD<>phx*+"
+    k = 0
     for name, pts in family.points.items():
         recorded = all(p.cpu_s is not None for p in pts)
-        xs = [(p.cpu_s if recorded else (p.wall_s or 0.0)) / 3600 for p in pts]
-        label = name if recorded else f"{name} (wall hours: no cpu_s in its metrics)"
-        if not recorded:
-            notes.append(name)
-        curves[label] = ([max(x, 1e-5) for x in xs], [p.elo for p in pts], [p.ci95 for p in pts])
-    hlines = {f.spec if f.anchor else f"{f.label} (budget not recorded)": f.elo for f in family.fixed}
-    fig = draw_curves(curves, hlines, "training CPU-hours (log scale)", "Elo (one arena, random = 0)", title)
-    fig.axes[0].set_xscale("log")
+        xs = [max((p.cpu_s if recorded else (p.wall_s or 0.0)) / 3600, 1e-5) for p in pts]
+        ys, cis = [p.elo for p in pts], [p.ci95 for p in pts]
+        label = name if recorded else f"{name} (wall-clock hours: its run did not record cpu_s)"
+        c = colours[k % len(colours)]
+        ax.plot(xs, ys, marker=markers[k % len(markers)], markersize=4, color=c, label=label)
+        ax.fill_between(xs, [y - e for y, e in zip(ys, cis, strict=True)], [y + e for y, e in zip(ys, cis, strict=True)],
+                        alpha=0.12, color=c)  # fmt: skip
+        k += 1
+    for f in family.fixed:
+        c = colours[k % len(colours)]
+        k += 1
+        if f.anchor or f.cpu_s is None:
+            label = f.spec if f.anchor else f"{f.label} (training CPU not recorded)"
+            ax.axhline(f.elo, linestyle="--", color=c, label=label)
+        else:
+            ax.errorbar([f.cpu_s / 3600], [f.elo], yerr=[f.ci95], fmt="*", markersize=10, color=c, label=f.label)
+    ax.set_xscale("log")
+    ax.set_xlabel("training CPU-hours (log scale)")
+    ax.set_ylabel("Elo (one arena database, random = 0)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_target(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")

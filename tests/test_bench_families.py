@@ -35,11 +35,12 @@ def test_read_points_takes_each_rows_checkpoint_games_and_cpu_seconds(tmp_path):
 
 
 def test_alphazero_games_are_the_self_play_games_of_the_iterations_so_far(tmp_path):
-    rows = [{"iteration": 0}, {"iteration": 1, "selfplay": {"games": 200}, "cpu_s": 30.0},
-            {"iteration": 2, "selfplay": {"games": 150}, "cpu_s": 61.0}]  # fmt: skip
+    rows = [{"iteration": 0}, {"iteration": 1, "selfplay": {"games": 200}, "cpu_s": 30.0, "wall_s": 40.0},
+            {"iteration": 2, "selfplay": {"games": 150}, "cpu_s": 61.0, "wall_s": 35.5}]  # fmt: skip
     write_run(tmp_path / "az", rows, ["iter-0000.pt", "iter-0001.pt", "iter-0002.pt"])
     points = read_points("alphazero", tmp_path / "az", az_sims=25)
     assert [(p.step, p.games, p.cpu_s) for p in points] == [(0, 0, None), (1, 200, 30.0), (2, 350, 61.0)]
+    assert [p.wall_s for p in points] == [0.0, 40.0, 75.5]  # its rows give each iteration's wall time
     assert points[2].spec.endswith("iter-0002.pt,sims=25")
 
 

@@ -151,21 +151,23 @@ def read_points(learner: str, path: Path, az_sims: int) -> list[Point]:
     folder = run_folder(learner, path)
     info = LEARNERS[learner]
     rows = read_rows(folder / "metrics.jsonl")
-    points, games_so_far = [], 0
+    points, games_so_far, wall_so_far = [], 0, 0.0
     for row in rows:
         if info.step not in row:
             raise ValueError(f"{folder / 'metrics.jsonl'}: a row without {info.step!r} (is this a {learner} run?)")
         step = int(row[info.step])
-        if learner == "alphazero":  # its rows count iterations; the self-play games are in each row
+        wall = row.get("wall_s")  # the chunk's wall seconds so far (AlphaZero: the iteration's)
+        if learner == "alphazero":  # its rows count iterations; the self-play games and wall time are in each row
             games_so_far += int(row.get("selfplay", {}).get("games", 0))
-            n_games = games_so_far
+            wall_so_far += float(wall or 0.0)
+            n_games, wall = games_so_far, wall_so_far
         else:
             n_games = step
         ckpt = checkpoint_of(learner, folder, step)
         if not ckpt.is_file():
             continue
         spec = f"{info.kind}:{ckpt}" + (f",sims={az_sims}" if learner == "alphazero" else "")
-        points.append(Point(learner, step, n_games, row.get("cpu_s"), row.get("wall_s"), spec))
+        points.append(Point(learner, step, n_games, row.get("cpu_s"), wall, spec))
     if not points:
         raise ValueError(f"--run {learner}={path}: no checkpoint of a metrics row is there")
     return points
@@ -297,10 +299,10 @@ def play_and_rate(family: Family, db: Path, n_games: int, seed: int, openings: s
 # --- Output ------------------------------------------------------------------------------------
 
 
-def hours(cpu_s: float | None) -> str:
-    """CPU seconds as CPU-hours for the table ('—' when not recorded)."""
+def hours(cpu_s: float | None, wall_s: float | None = None) -> str:
+    """CPU seconds as CPU-hours for the table; the wall-clock hours, marked, when the run recorded no CPU time."""
     if cpu_s is None:
-        return "—"
+        return "—" if wall_s is None else f"({hours(wall_s)} wall)"
     h = cpu_s / 3600
     return f"{h:.4f}" if h < 0.01 else f"{h:.3f}" if h < 1 else f"{h:.2f}"
 
@@ -317,7 +319,7 @@ def markdown(family: Family) -> str:
         chosen = [pts[-1]] + ([best] if best is not pts[-1] else [])
         for p, what in zip(chosen, ("final", "best"), strict=False):
             label = f"{name} ({what}, {LEARNERS[name].step} {p.step:,})"
-            cells = f"{p.elo:.0f} | {p.ci95:.0f} | {p.games:,} | {hours(p.cpu_s)} | {p.arena_games}"
+            cells = f"{p.elo:.0f} | {p.ci95:.0f} | {p.games:,} | {hours(p.cpu_s, p.wall_s)} | {p.arena_games}"
             rows.append((p.elo, f"| {label} | {cells} |"))
     for f in family.fixed:
         budget = f"{f.games:,}" if f.games is not None else "—"
@@ -330,7 +332,9 @@ def markdown(family: Family) -> str:
     lines.append("|---|---:|---:|---:|---:|---:|")
     for name, pts in family.points.items():
         for p in pts:
-            lines.append(f"| {name} | {p.step:,} | {p.games:,} | {hours(p.cpu_s)} | {p.elo:.0f} | {p.ci95:.0f} |")
+            lines.append(
+                f"| {name} | {p.step:,} | {p.games:,} | {hours(p.cpu_s, p.wall_s)} | {p.elo:.0f} | {p.ci95:.0f} |"
+            )
     return "\n".join(lines) + "\n"
 
 

@@ -136,3 +136,17 @@ def test_a_live_runs_half_written_last_row_is_left_out_and_a_bad_row_named(tmp_p
     (tmp_path / "td" / "metrics.jsonl").write_text('{"games": 0}\nnot json\n')
     with pytest.raises(ValueError, match=r"metrics.jsonl:2: not a JSON row"):
         read_points("td", tmp_path / "td", az_sims=0)
+
+
+def test_train_runs_the_committed_config_once_then_rates_the_run(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    args = ["bench", "families", "--game", "tictactoe", "--train", "tabular", "--runs", str(runs), "--points", "2",
+            "--games", "2", "--db", str(tmp_path / "f.sqlite"), "--plot", str(tmp_path / "f.png")]  # fmt: skip
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "training: -m selfplay train tabular --game tictactoe --config configs/tabular-tictactoe.toml" in out
+    rows = [json.loads(line) for line in (runs / "tabular" / "qlearning" / "metrics.jsonl").read_text().splitlines()]
+    assert rows[-1]["games"] == 20000 and rows[-1]["cpu_s"] > 0  # the committed config's budget
+    assert "| tabular (final, games 20,000) |" in out
+    assert main(args) == 0
+    assert "training:" not in capsys.readouterr().out  # a finished run is kept

@@ -192,9 +192,8 @@ def spread(points: list[Point], k: int) -> list[Point]:
 
 def train_command(learner: str, game: str, out: Path, config: Path, resume: bool) -> list[str]:
     """The `selfplay train` command line that trains `learner` on `game` from `config` into `out`."""
-    kind = "tabular" if learner == "tabular" else learner
-    cmd = [sys.executable, "-m", "selfplay", "train", kind, "--game", game, "--config", str(config), "--out", str(out)]
-    return [*cmd, *(["--resume"] if resume else []), "--no-progress"]
+    cmd = [sys.executable, "-m", "selfplay", "train", learner, "--game", game, "--config", str(config)]
+    return [*cmd, "--out", str(out), *(["--resume"] if resume else []), "--no-progress"]
 
 
 def train_missing(learners: list[str], game: str, runs: Path, nice: int) -> dict[str, Path]:

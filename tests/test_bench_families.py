@@ -111,6 +111,10 @@ def test_the_benchmark_rates_a_trained_run_in_one_database_and_writes_table_and_
     assert len(first) == 28
     assert main(args) == 0  # a rerun finds every game in the database
     assert "7 pairings x 4 games, 0 to play" in capsys.readouterr().out
+    # random plays minimax and the three tables: 16 games; rated on the first 2 of each pairing's 4: 8
+    assert "| `random` (anchor) | 0 | 0 | — | — | 16 |" in table
+    assert main([*args[:8], "--games", "2", *args[10:]]) == 0
+    assert "| `random` (anchor) | 0 | 0 | — | — | 8 |" in md.read_text()  # the file's other games left out
     again = tmp_path / "g.sqlite"
     assert main([*args[:-6], "--db", str(again), "--plot", str(png)]) == 0  # the same seed, the same games
     with Store(again, readonly=True) as store:

@@ -6,7 +6,8 @@ the run when each was written; up to `--points` of them, spread over the run's C
 gauntlet against the game's fixed anchors (random and the baselines), the anchors play each
 other, and the learners' final checkpoints (and any `--agent`) play each other. Every game goes
 into one SQLite database (`--db`) under one schedule key; `--resume`-style, a rerun plays only
-the games the database lacks. One Bradley–Terry fit (random = 0 Elo) rates every agent, and the
+the games the database lacks. One Bradley–Terry fit over exactly this schedule's games (random =
+0 Elo; others kept in the file, e.g. of a larger `--games`, are left out) rates every agent, and the
 benchmark writes the Markdown table (agent, Elo ± 95 %, games of training, CPU-hours) and the PNG
 of Elo against training CPU-hours, one line per learner, the anchors as horizontal lines.
 The same seed gives the same games.
@@ -286,7 +287,9 @@ def play_and_rate(family: Family, db: Path, n_games: int, seed: int, openings: s
         for n, _ in enumerate(play_scheduled(store, key, tasks, workers), 1):
             if n % every == 0:
                 print(f"  {n}/{todo} games", flush=True)
-        table = ratings.fit(store, family.game, anchor=ident[family.fixed[0].spec])
+        wanted = {(t.pairing, t.game_index) for t in tasks}  # this schedule's games, not others kept in the file
+        scheduled = [g for g in store.games(run=key) if (g.pairing, g.game_index) in wanted]
+        table = ratings.fit(store, family.game, anchor=ident[family.fixed[0].spec], games=scheduled)
     by_identity = {r.agent: r for r in table.ratings}
     for x in everyone:
         x.identity = ident[x.spec]

@@ -371,7 +371,8 @@ def plot(family: Family, path: Path, title: str) -> Path:
         else:
             ax.errorbar([f.cpu_s / 3600], [f.elo], yerr=[f.ci95], fmt="*", markersize=10, color=c, label=f.label)
     ax.set_xscale("log")
-    ax.set_xlabel("training CPU-hours (log scale)")
+    wall = any(p.cpu_s is None for pts in family.points.values() for p in pts)
+    ax.set_xlabel("training CPU-hours (log scale)" + ("; wall-clock hours where the legend says so" if wall else ""))
     ax.set_ylabel("Elo (one arena database, random = 0)")
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")

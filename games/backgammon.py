@@ -222,6 +222,12 @@ def _depth(me: list[int], blk: Sequence[bool], d: int, k: int, top: int = 25) ->
     return best
 
 
+def check_scoring(scoring: str) -> None:
+    """ValueError unless `scoring` is one of backgammon's two scorings."""
+    if scoring not in ("gammons", "winloss"):
+        raise ValueError(f"backgammon scoring must be 'gammons' or 'winloss', got {scoring!r}")
+
+
 class Backgammon(Game):
     """Backgammon, cubeless, with gammons and backgammons (or win/loss only)."""
 
@@ -256,8 +262,7 @@ class Backgammon(Game):
         jacoby: object = None,
         beavers: object = None,
     ):
-        if scoring not in ("gammons", "winloss"):
-            raise ValueError(f"backgammon scoring must be 'gammons' or 'winloss', got {scoring!r}")
+        check_scoring(scoring)
         if jacoby is not None or beavers is not None:
             raise ValueError("backgammon options jacoby and beavers belong to money play: add cube='money'")
         self.scoring = scoring

@@ -51,6 +51,7 @@ from games.backgammon import (
     TAKE,
     Backgammon,
     BackgammonState,
+    check_scoring,
     decode_position_id,
     encode_position_id,
     record_play,
@@ -141,8 +142,7 @@ class CubeBackgammon(Backgammon):
         jacoby: object = None,
         beavers: object = None,
     ):
-        if scoring not in ("gammons", "winloss"):
-            raise ValueError(f"backgammon scoring must be 'gammons' or 'winloss', got {scoring!r}")
+        check_scoring(scoring)
         if cube is not None and match is not None:
             raise ValueError("backgammon takes cube='money' or match=N, not both (a match always has the cube)")
         if cube is not None and cube != "money":

@@ -1,0 +1,216 @@
+"""The exact one-sided bear-off database: for one side's home board, the distribution of rolls to bear off.
+
+A position is one side's checkers on its points 1..6 (0..15 in all, the rest borne off), written as a
+6-tuple `(n1, ..., n6)` or a `{point: count}` dict. For each position the database holds P(all borne off
+in exactly n rolls), n = 0..N-1, when the side plays every roll to minimise its expected number of rolls
+(the standard one-sided database: gnubg's `gnubg_os0.bd`, Hugh Sconyers' definition), and that mean.
+Legal plays come from `games.backgammon` itself (the larger-die, both-dice and doubles rules are the
+engine's). Ties between plays with the same mean go to the play whose afterstate has the lowest index.
+
+Positions are indexed combinatorially: by checker count, then lexicographically on (n1, ..., n6);
+up to 15 checkers there are C(21, 6) = 54,264. `bearoff_distribution(points)` and `expected_rolls(points)`
+read the full database, built once (about 70 s on one core, see docs/backgammon.md) and cached as
+`bearoff-os15.npz` in `$SELFPLAY_CACHE_DIR`, else `$XDG_CACHE_HOME/selfplay`, else `~/.cache/selfplay`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import tempfile
+import zipfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from games.backgammon import Backgammon
+
+POINTS = 6
+MAX_CHECKERS = 15
+FORMAT_VERSION = 1
+# The 21 distinct rolls (higher die first) and their weights out of 36.
+ROLLS = tuple((a, b, 1 if a == b else 2) for a in range(1, 7) for b in range(1, a + 1))
+
+
+class BearoffError(ValueError):
+    """A bad bear-off position or a corrupt database file."""
+
+
+def positions(max_checkers: int = MAX_CHECKERS) -> list[tuple[int, ...]]:
+    """Every home-board position with up to `max_checkers` checkers, in index order."""
+    if not (isinstance(max_checkers, int) and 0 <= max_checkers <= MAX_CHECKERS):
+        raise BearoffError(f"max_checkers must be an int 0..{MAX_CHECKERS}, got {max_checkers!r}")
+    out = []
+    for total in range(max_checkers + 1):
+        out.extend(_compositions(total, POINTS))
+    return out
+
+
+def _compositions(total: int, parts: int) -> list[tuple[int, ...]]:
+    """Every `parts`-tuple of counts >= 0 summing to `total`, in lexicographic order."""
+    if parts == 1:
+        return [(total,)]
+    return [(n, *rest) for n in range(total + 1) for rest in _compositions(total - n, parts - 1)]
+
+
+def count_positions(max_checkers: int = MAX_CHECKERS) -> int:
+    """How many positions hold up to `max_checkers` checkers on 6 points: C(max_checkers + 6, 6)."""
+    return math.comb(max_checkers + POINTS, POINTS)
+
+
+def as_points(points: Sequence[int] | Mapping[int, int]) -> tuple[int, ...]:
+    """`points` as the 6-tuple (checkers on points 1..6); BearoffError naming what is accepted."""
+    if isinstance(points, Mapping):
+        board = [0] * POINTS
+        for p, n in points.items():
+            if not (isinstance(p, int) and 1 <= p <= POINTS):
+                raise BearoffError(f"bear-off points are 1..6, got point {p!r}")
+            board[p - 1] = n
+    else:
+        board = list(points)
+        if len(board) != POINTS:
+            raise BearoffError(f"a bear-off position is 6 counts (points 1..6), got {len(board)}")
+    if not all(isinstance(n, int | np.integer) and n >= 0 for n in board):
+        raise BearoffError(f"checker counts must be ints >= 0, got {board}")
+    board = [int(n) for n in board]
+    if sum(board) > MAX_CHECKERS:
+        raise BearoffError(f"a side has at most {MAX_CHECKERS} checkers, got {sum(board)}")
+    return tuple(board)
+
+
+_GAME = Backgammon()
+
+
+def _afterstates(pos: tuple[int, ...], d1: int, d2: int) -> list[tuple[int, ...]]:
+    """The distinct home boards after each legal play of d1-d2 from `pos`, from the engine's `plays()`."""
+    # The opponent's lone checker on its own 1-point (the mover's 24) never meets a home-board play.
+    state = _GAME.from_points({p + 1: n for p, n in enumerate(pos) if n}, {1: 1}, dice=(d1, d2))
+    mover = state.current_player
+    return [tuple(turn.afterstate.boards[mover][1 : POINTS + 1]) for turn in state.plays()]
+
+
+def build(max_checkers: int = MAX_CHECKERS) -> tuple[list[tuple[int, ...]], np.ndarray, np.ndarray]:
+    """The database up to `max_checkers`: (positions, dist [P, N] float64, mean [P] float64).
+
+    dist[i, n] = P(position i needs exactly n rolls); N is one past the longest possible bear-off.
+    """
+    order = positions(max_checkers)
+    index = {p: i for i, p in enumerate(order)}
+    # Every roll lowers the pip count, so solving in pip order finds every afterstate solved.
+    by_pips = sorted(range(len(order)), key=lambda i: sum((k + 1) * n for k, n in enumerate(order[i])))
+    # Each roll but the last moves at least 2 pips, so 90 pips take at most 45 rolls.
+    width = max(sum((k + 1) * n for k, n in enumerate(p)) for p in order) // 2 + 2
+    dist = np.zeros((len(order), width))
+    mean = np.zeros(len(order))
+    dist[index[(0,) * POINTS], 0] = 1.0
+    for i in by_pips:
+        pos = order[i]
+        if not any(pos):
+            continue
+        for d1, d2, weight in ROLLS:
+            best = min((mean[index[a]], index[a]) for a in _afterstates(pos, d1, d2))[1]
+            dist[i, 1:] += weight / 36 * dist[best, :-1]
+            mean[i] += weight / 36 * mean[best]
+        mean[i] += 1.0
+    last = int(np.flatnonzero(dist.any(axis=0)).max())
+    return order, dist[:, : last + 1], mean
+
+
+def cache_dir() -> Path:
+    """Where the database is cached: $SELFPLAY_CACHE_DIR, else $XDG_CACHE_HOME/selfplay, else ~/.cache/selfplay."""
+    if os.environ.get("SELFPLAY_CACHE_DIR"):
+        return Path(os.environ["SELFPLAY_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "selfplay"
+
+
+def save(path: Path, max_checkers: int, dist: np.ndarray, mean: np.ndarray) -> None:
+    """Write a database to `path` atomically (temp file in the same folder, then rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(
+                f, version=np.int64(FORMAT_VERSION), max_checkers=np.int64(max_checkers), dist=dist, mean=mean
+            )
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load(path: Path, max_checkers: int = MAX_CHECKERS) -> tuple[np.ndarray, np.ndarray]:
+    """(dist, mean) from a database file; BearoffError in one line when it is not a valid one."""
+    bad = f"{path} is not a selfplay bear-off database (delete it and it is rebuilt)"
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            version, stored, dist, mean = z["version"], z["max_checkers"], z["dist"], z["mean"]
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+        raise BearoffError(f"{bad}: {type(e).__name__}: {e}") from None
+    n = count_positions(max_checkers)
+    if version.shape != () or int(version) != FORMAT_VERSION or int(stored) != max_checkers:
+        raise BearoffError(
+            f"{bad}: format {version} for {stored} checkers, expected {FORMAT_VERSION} for {max_checkers}"
+        )
+    if dist.ndim != 2 or dist.shape[0] != n or mean.shape != (n,) or dist.dtype != np.float64:
+        raise BearoffError(
+            f"{bad}: arrays {dist.shape} {dist.dtype} and {mean.shape}, expected ({n}, N) float64 and ({n},)"
+        )
+    if not (
+        np.all(dist >= 0) and np.allclose(dist.sum(axis=1), 1.0) and np.allclose(dist @ np.arange(dist.shape[1]), mean)
+    ):
+        raise BearoffError(f"{bad}: its distributions do not sum to 1 or do not match their means")
+    return dist, mean
+
+
+def cache_path(max_checkers: int = MAX_CHECKERS) -> Path:
+    """The cache file of the database up to `max_checkers` checkers."""
+    return cache_dir() / f"bearoff-os{max_checkers}.npz"
+
+
+@functools.cache
+def database(max_checkers: int = MAX_CHECKERS) -> tuple[dict[tuple[int, ...], int], np.ndarray, np.ndarray]:
+    """The database (index, dist, mean) up to `max_checkers`: read from the cache, or built and cached on first use."""
+    order = positions(max_checkers)
+    path = cache_path(max_checkers)
+    if path.exists():
+        dist, mean = load(path, max_checkers)
+    else:
+        _, dist, mean = build(max_checkers)
+        save(path, max_checkers, dist, mean)
+    return {p: i for i, p in enumerate(order)}, dist, mean
+
+
+def position_index(points: Sequence[int] | Mapping[int, int]) -> int:
+    """The database index of a position (0 = all borne off)."""
+    return database()[0][as_points(points)]
+
+
+def bearoff_distribution(points: Sequence[int] | Mapping[int, int]) -> np.ndarray:
+    """P(all checkers borne off in exactly n rolls), n = 0..N-1, under mean-minimising play: float64 [N]."""
+    index, dist, _ = database()
+    return dist[index[as_points(points)]].copy()
+
+
+def expected_rolls(points: Sequence[int] | Mapping[int, int]) -> float:
+    """The least expected number of rolls to bear off every checker of `points`."""
+    index, _, mean = database()
+    return float(mean[index[as_points(points)]])
+
+
+__all__ = [
+    "BearoffError",
+    "bearoff_distribution",
+    "build",
+    "cache_dir",
+    "cache_path",
+    "count_positions",
+    "database",
+    "expected_rolls",
+    "load",
+    "position_index",
+    "positions",
+    "save",
+]

@@ -9,7 +9,7 @@ engine's). Ties between plays with the same mean go to the play whose afterstate
 
 Positions are indexed combinatorially: by checker count, then lexicographically on (n1, ..., n6);
 up to 15 checkers there are C(21, 6) = 54,264. `bearoff_distribution(points)` and `expected_rolls(points)`
-read the full database, built once (about 70 s on one core, see docs/backgammon.md) and cached as
+read the full database, built once (about 64 s on one core; 5 MB on disk, see docs/backgammon.md) and cached as
 `bearoff-os15.npz` in `$SELFPLAY_CACHE_DIR`, else `$XDG_CACHE_HOME/selfplay`, else `~/.cache/selfplay`.
 """
 

@@ -161,13 +161,13 @@ def gnubg_entry(points: tuple[int, ...]) -> tuple[dict[int, float], float]:
 
 
 def assert_matches_gnubg(points: tuple[int, ...], row: np.ndarray, mean: float) -> None:
-    """Our entry (probabilities [N], mean) equals gnubg's to the 3 decimals of % it prints."""
+    """Our entry (probabilities [N], mean) equals gnubg's, which stores each probability in 1/65535ths."""
     probs, gnubg_mean = gnubg_entry(points)
     assert mean == pytest.approx(gnubg_mean, abs=1e-3), points
-    ours = {n: p * 100 for n, p in enumerate(row) if p * 100 >= 5e-4}
-    assert set(ours) <= set(probs), points
-    for n, pct in probs.items():
-        assert ours.get(n, 0.0) == pytest.approx(pct, abs=2e-3), (points, n)
+    for n, p in enumerate(row):
+        # gnubg's 16-bit storage (0.0015 %) and its 3 printed decimals; rows it omits hold under a unit.
+        assert p * 100 == pytest.approx(probs.get(n, 0.0), abs=2.5e-3), (points, n)
+    assert set(probs) <= set(range(len(row))), points
 
 
 needs_gnubg = pytest.mark.skipif(

@@ -1,6 +1,7 @@
 """The one-sided bear-off database: hand-computed entries, its invariants, its cache, and gnubg's own database."""
 
 import functools
+import math
 import re
 import subprocess
 from fractions import Fraction
@@ -71,6 +72,27 @@ def test_two_checkers_on_the_six_point():
     assert got[:2] == [0, 4]
     i = index[(0, 0, 0, 0, 0, 2)]
     assert mean[i] == pytest.approx(float(dist[i] @ np.arange(dist.shape[1])))
+
+
+@pytest.mark.parametrize("checkers", [1, 2, 3, 4, 5, 6])
+def test_checkers_on_the_one_point_follow_the_closed_form(checkers):
+    # Every die bears off one checker from the 1-point, so no play is a choice: a roll is 2 dice, or
+    # 4 with a double (1/6). Done within n rolls iff 2n + 2K >= checkers, K ~ Binomial(n, 1/6).
+    def within(n: int) -> Fraction:
+        return sum(
+            (
+                math.comb(n, k) * Fraction(1, 6) ** k * Fraction(5, 6) ** (n - k)
+                for k in range(n + 1)
+                if 2 * n + 2 * k >= checkers
+            ),
+            Fraction(0),
+        )
+
+    index, dist, _ = small()
+    row = dist[index[(checkers, 0, 0, 0, 0, 0)]]
+    for n in range(len(row)):
+        exact = within(n) - within(n - 1) if n else within(0)
+        assert row[n] == pytest.approx(float(exact), abs=1e-12), n
 
 
 def test_distributions_sum_to_one_and_match_their_means():
@@ -165,8 +187,9 @@ def assert_matches_gnubg(points: tuple[int, ...], row: np.ndarray, mean: float) 
     probs, gnubg_mean = gnubg_entry(points)
     assert mean == pytest.approx(gnubg_mean, abs=1e-3), points
     for n, p in enumerate(row):
-        # gnubg's 16-bit storage (0.0015 %) and its 3 printed decimals; rows it omits hold under a unit.
-        assert p * 100 == pytest.approx(probs.get(n, 0.0), abs=2.5e-3), (points, n)
+        # gnubg stores 1/65535ths and is off by up to a few of them (15 on the 1-point: 45.766 % for
+        # 7 rolls where the closed form gives 45.769 %); rows it omits hold under a unit.
+        assert p * 100 == pytest.approx(probs.get(n, 0.0), abs=1e-2), (points, n)
     assert set(probs) <= set(range(len(row))), points
 
 

@@ -323,11 +323,7 @@ class Backgammon(Game):
                 roll = turn_start.turn_to_string(turn)
                 continue
             n += 1
-            mover = LETTERS[turn_start.current_player]
-            dice = "".join(map(str, turn_start.dice[:2]))
-            play = turn_start.turn_to_string(turn)
-            note = f"   ({roll})" if roll.startswith("opening") else ""
-            lines.append(f"{n:>3}. {mover} {dice}: {play:<28} {turn_start.position_id()}{note}")
+            lines.append(record_play_line(n, turn_start, turn, roll))
             roll = ""
         final = apply_all(state, actions)
         if final.is_terminal():
@@ -528,6 +524,15 @@ class Backgammon(Game):
 RECORD_LINE = re.compile(
     r"^(\d+)\.\s+([XO])\s+([1-6])([1-6]):\s+(.*?)\s+([A-Za-z0-9+/]{14})(?:\s+\(opening (X[1-6] O[1-6])\))?$"
 )
+
+
+def record_play_line(n: int, turn_start: BackgammonState, turn: Sequence[int], roll: str) -> str:
+    """Line `n` of a game record: mover, dice, the play, the Position ID before it (and the opening roll)."""
+    mover = LETTERS[turn_start.current_player]
+    dice = "".join(map(str, turn_start.dice[:2]))
+    play = turn_start.turn_to_string(turn)
+    note = f"   ({roll})" if roll.startswith("opening") else ""
+    return f"{n:>3}. {mover} {dice}: {play:<28} {turn_start.position_id()}{note}"
 
 
 def record_play(state: BackgammonState, text: str) -> list[int]:

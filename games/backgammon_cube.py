@@ -51,6 +51,7 @@ from games.backgammon import (
     decode_position_id,
     encode_position_id,
     record_play,
+    record_play_line,
     split_games,
 )
 from games.backgammon_matchid import (
@@ -220,11 +221,7 @@ class CubeBackgammon(Backgammon):
                         lines.append(f"{n:>3}. {who}: {word:<31} {turn_start.gnubg_id()}")
                     continue
                 n += 1
-                mover = LETTERS[turn_start.current_player]
-                dice = "".join(map(str, turn_start.dice[:2]))
-                play = turn_start.turn_to_string(turn)
-                note = f"   ({roll})" if roll.startswith("opening") else ""
-                lines.append(f"{n:>3}. {mover} {dice}: {play:<28} {turn_start.position_id()}{note}")
+                lines.append(record_play_line(n, turn_start, turn, roll))
                 roll = ""
             if node.game_result is not None and (node.is_terminal() or node.game_number != game_start.game_number):
                 lines.append(f"; result: {node.result_text() or _game_result_text(node.game_result, self.jacoby)}")

@@ -75,8 +75,8 @@ def _after(board, pairs):
     return (opp, me)
 
 
-def _moves(pid, d1, d2):
-    """gnubg's distinct legal plays for the position and roll, each with its afterstate's Position ID."""
+def _set_and_hint(pid, d1, d2):
+    """(gnubg's board, its hint list) after setting the position with the side on roll and the dice."""
     gnubg.command("set turn 0")
     gnubg.command("set board " + pid)
     gnubg.command(f"set dice {d1} {d2}")
@@ -84,9 +84,14 @@ def _moves(pid, d1, d2):
     if gnubg.positionid(board) != pid:
         raise ValueError(f"gnubg set up {gnubg.positionid(board)}, not {pid}")
     try:
-        hints = gnubg.hint(100000)["hint"]
+        return board, gnubg.hint(100000)["hint"]
     except Exception:  # noqa: BLE001 - gnubg raises a bare Exception when there is no legal move
-        hints = []
+        return board, []
+
+
+def _moves(pid, d1, d2):
+    """gnubg's distinct legal plays for the position and roll, each with its afterstate's Position ID."""
+    board, hints = _set_and_hint(pid, d1, d2)
     out = []
     for h in hints:
         pairs = gnubg.parsemove(h["move"])
@@ -96,16 +101,7 @@ def _moves(pid, d1, d2):
 
 def _hints(pid, d1, d2):
     """Every legal play's cubeless 0-ply equity for the side on roll (gnubg's hint), keyed by afterstate Position ID."""
-    gnubg.command("set turn 0")
-    gnubg.command("set board " + pid)
-    gnubg.command(f"set dice {d1} {d2}")
-    board = gnubg.board()
-    if gnubg.positionid(board) != pid:
-        raise ValueError(f"gnubg set up {gnubg.positionid(board)}, not {pid}")
-    try:
-        hints = gnubg.hint(100000)["hint"]
-    except Exception:  # noqa: BLE001 - gnubg raises a bare Exception when there is no legal move
-        return []
+    board, hints = _set_and_hint(pid, d1, d2)
     return [[gnubg.positionid(_after(board, gnubg.parsemove(h["move"]))), h["equity"]] for h in hints]
 
 

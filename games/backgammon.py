@@ -88,6 +88,7 @@ from games.base import (
     as_action,
     split_turns,
 )
+from games.backgammon_features import NUM_FEATURES, hand_features
 from games.render import paint
 
 PASS = 150
@@ -222,6 +223,9 @@ def _depth(me: list[int], blk: Sequence[bool], d: int, k: int, top: int = 25) ->
     return best
 
 
+FEATURE_SETS = ("none", "hand")  # the observation option: games/backgammon_features.py
+
+
 def check_scoring(scoring: str) -> None:
     """ValueError unless `scoring` is one of backgammon's two scorings."""
     if scoring not in ("gammons", "winloss"):
@@ -261,12 +265,22 @@ class Backgammon(Game):
         match: object = None,
         jacoby: object = None,
         beavers: object = None,
+        features: str = "none",
     ):
         check_scoring(scoring)
         if jacoby is not None or beavers is not None:
             raise ValueError("backgammon options jacoby and beavers belong to money play: add cube='money'")
         self.scoring = scoring
         self.max_payoff = 3.0 if scoring == "gammons" else 1.0
+        self._set_features(features)
+
+    def _set_features(self, features: str) -> None:
+        """The observation option: 'none' (Tesauro's units) or 'hand' (19 hand features after them)."""
+        if features not in FEATURE_SETS:
+            raise ValueError(f"backgammon option features must be one of {', '.join(FEATURE_SETS)}, got {features!r}")
+        self.features = features
+        extra = NUM_FEATURES if features == "hand" else 0
+        self.observation_shape = (type(self).observation_shape[0] + extra,)
 
     def initial_state(self) -> BackgammonState:
         """The standard start, at the opening roll (a chance node)."""
@@ -289,21 +303,26 @@ class Backgammon(Game):
             out[i, 196 if s._turn == player else 197] = float(s._turn >= 0)
             for d in s.dice:
                 out[i, 197 + d] += 1.0
+        if self.features == "hand":
+            return np.concatenate([out, hand_features(boards)], axis=1)
         return out
 
     @property
     def options(self) -> dict[str, str]:
-        """{"scoring": "gammons" or "winloss"}."""
-        return {"scoring": self.scoring}
+        """{"scoring": "gammons" or "winloss"}, and "features" when not 'none'."""
+        return {"scoring": self.scoring, **self.features_option()}
+
+    def features_option(self) -> dict[str, str]:
+        """{"features": ...} when the observation carries hand features, else {} (the default game's identity)."""
+        return {} if self.features == "none" else {"features": self.features}
 
     def facts(self) -> dict:
         """The game's facts, with the scoring option."""
         return {**super().facts(), "scoring": self.scoring}
 
     def __repr__(self) -> str:
-        return (
-            "games.make('backgammon')" if self.scoring == "gammons" else "games.make('backgammon', scoring='winloss')"
-        )
+        args = "".join(f", {k}={v!r}" for k, v in self.options.items() if (k, v) != ("scoring", "gammons"))
+        return f"games.make('backgammon'{args})"
 
     def split_games(self, start: State, actions: Sequence[int]) -> list[tuple[State, list[int]]]:
         """The games of a match's steps from `start` (see `split_games`); a cubeless or money game is one."""
@@ -938,6 +957,9 @@ class BackgammonState(State):
         for d in self.dice:
             dice[d - 1] += 1.0
         v.extend(dice)
+        if self.game.features == "hand":
+            boards = np.array([[own, opp]], dtype=np.uint8)  # [1, 2, 26]
+            v.extend(hand_features(boards)[0].tolist())
         return np.array(v, dtype=np.float32)
 
     def key(self) -> tuple:

@@ -130,6 +130,7 @@ class CubeBackgammon(Backgammon):
         match: object = None,
         jacoby: object = None,
         beavers: object = None,
+        features: str = "none",
     ):
         check_scoring(scoring)
         if cube is not None and match is not None:
@@ -145,6 +146,7 @@ class CubeBackgammon(Backgammon):
         self.beavers = self.match_length == 0 and _bool_option("beavers", beavers, DEFAULT_BEAVERS)
         per_cube = 3.0 if scoring == "gammons" else 1.0
         self.max_payoff = 1.0 if self.match_length else per_cube * CUBE_LIMIT
+        self._set_features(features)
 
     def initial_state(self) -> CubeState:
         """The opening roll of the first game (score 0-0, cube centred at 1)."""
@@ -161,8 +163,9 @@ class CubeBackgammon(Backgammon):
     def options(self) -> dict[str, object]:
         """{"scoring", "cube": "money", "jacoby", "beavers"} or {"scoring", "match": N}."""
         if self.match_length:
-            return {"scoring": self.scoring, "match": self.match_length}
-        return {"scoring": self.scoring, "cube": "money", "jacoby": self.jacoby, "beavers": self.beavers}
+            return {"scoring": self.scoring, "match": self.match_length, **self.features_option()}
+        cube = {"cube": "money", "jacoby": self.jacoby, "beavers": self.beavers}
+        return {"scoring": self.scoring, **cube, **self.features_option()}
 
     def facts(self) -> dict:
         """The game's facts with its options."""
@@ -173,10 +176,10 @@ class CubeBackgammon(Backgammon):
         return f"games.make('backgammon'{args})"
 
     def observations(self, states: Sequence[State], player: int) -> np.ndarray:
-        """[N, 211] float32: the cubeless 204 units of each state, then its cube block (= stacking observation())."""
+        """[N, 211] float32: the cubeless units of each state (204, or 223 with hand features), then its cube block."""
         base = super().observations(states, player)
         if not states:
-            return np.zeros((0, OBSERVATION_SIZE), dtype=np.float32)
+            return np.zeros((0, *self.observation_shape), dtype=np.float32)
         block = np.array([s.cube_block(player) for s in states], dtype=np.float32)  # [N, 7]
         return np.concatenate([base, block], axis=1)
 

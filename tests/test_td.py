@@ -80,6 +80,45 @@ def test_one_update_equals_hand_computation():
     assert np.allclose(td.traces[2][0], [[0.5 * grad_w1[0] + s2 * h2[0], 0.5 * grad_w1[1] + s2 * h2[1]]], atol=1e-6)
 
 
+@pytest.mark.parametrize("sparse", [True, False])
+def test_lazy_traces_equal_the_textbook_recursion_for_every_output(sparse):
+    # levels head (6 outputs), both movers, 40 plays with λ = 0.6: long enough for the lazy scale
+    # to fold back in (0.6 ** 40 < 1e-8); the reference keeps e_k = γλ e_k + ∇u_k explicitly (autograd)
+    rng = np.random.default_rng(3)
+    net = TDNetwork(12, [5], 6, "sigmoid")
+    net.init_weights(rng, 1.0)
+    ref = TDNetwork(12, [5], 6, "sigmoid")
+    ref.load_state_dict(net.state_dict())
+    head = Head("levels", 3.0)
+    td = TDLambda(net, head, lam=0.6)
+    e = [torch.zeros((6, *p.shape), dtype=torch.float64) for p in ref.parameters()]
+    u_prev = None
+    for t in range(40):
+        x = rng.random((3, 12)).astype(np.float32)
+        if sparse:
+            x[:, rng.random(12) < 0.7] = 0.0
+        mover, row = t % 2, int(rng.integers(3))
+        td.step(net.forward_np(x), row, mover, alpha=0.05)
+        # reference: u = the player-0 view of output rows; update with the old trace, then extend it
+        xs = torch.from_numpy(x[row : row + 1])
+        out = ref(xs)[0]
+        u = out[list(head.perm[mover])] * head.sign[mover] + head.offset[mover]
+        grads = [torch.autograd.grad(u[k], list(ref.parameters()), retain_graph=True) for k in range(6)]
+        with torch.no_grad():
+            if u_prev is not None:
+                delta = (u - u_prev).detach().double()
+                for p, ep in zip(ref.parameters(), e, strict=True):
+                    p += (0.05 * torch.tensordot(delta, ep, dims=1)).float()
+        for k in range(6):  # the gradient at the weights before the update, as TDLambda takes it
+            for ep, g in zip(e, grads[k], strict=True):
+                ep[k] = 0.6 * ep[k] + g.double()
+        u_prev = u.detach()
+    for mine, theirs in zip(td.traces, e, strict=True):
+        assert np.allclose(mine, theirs.numpy(), atol=1e-4)
+    ref_flat = np.concatenate([p.detach().numpy().ravel() for p in ref.parameters()])
+    assert np.allclose(net.flat, ref_flat, atol=1e-4)  # float32 weights against a float64 trace: ~2e-5 apart
+
+
 def test_player_one_sees_the_complement_and_moves_the_other_way():
     net, head = tiny_net(), Head("win", 1.0)
     x = np.array([[1.0, 1.0]], np.float32)

@@ -44,6 +44,7 @@ def save_checkpoint(
         if rng is not None:
             extra["rng"] = _rng_state(rng)
         if td is not None:
+            td.materialise()
             extra["traces"] = [torch.from_numpy(e.copy()) for e in td.traces]
     model = {k: v.detach().clone() for k, v in net.state_dict().items()}
     return checkpoints.save(
@@ -72,6 +73,7 @@ def load_checkpoint(path: str | Path, game: Game) -> tuple[TDNetwork, Head, TDCo
     except (RuntimeError, KeyError, TypeError) as e:
         first = str(e).strip().splitlines()[0]
         raise checkpoints.CheckpointError(f"{path}: network does not fit {game.name} {net.sizes} ({first})") from None
+    net.encoder = trained
     return net, head, cfg, payload
 
 
@@ -80,18 +82,20 @@ def _is_cube_game(game: Game) -> bool:
 
 
 def _trained_game(path: str | Path, game: Game, options: dict[str, Any]) -> Game:
-    """The game the network was trained on: `game` itself, or its cubeless form when `game` has the cube.
+    """The game the network was trained on, which encodes its inputs: `game` itself or a relative of it.
 
-    A cubeless network plays the cube game of the same scoring: it reads the observation's cubeless
-    part (the first units) and its outputs stay cubeless; the cube decisions are training/td/cube.py's.
+    A cubeless network plays the cube games of the same scoring (its outputs stay cubeless; the cube
+    decisions are training/td/cube.py's), and a network trained with an observation option (backgammon's
+    hand features) plays the game without it: the trained game encodes the states of either.
     """
-    if not _is_cube_game(game) or options == game.options:
+    if options == game.options:
         return game
     try:
         trained = make_game(game.name, **options)
     except (TypeError, ValueError) as e:
         raise checkpoints.CheckpointError(f"{path}: bad game options {options} ({e})") from None
-    if _is_cube_game(trained) or trained.options.get("scoring") != game.options.get("scoring"):
+    scoring_differs = trained.options.get("scoring") != game.options.get("scoring")
+    if _is_cube_game(trained) or (_is_cube_game(game) and scoring_differs):
         raise checkpoints.CheckpointError(
             f"{path} was trained for {trained!r}; it plays that game or its cube games, not {game!r}"
         )

@@ -53,7 +53,7 @@ def preroll_outputs(net: TDNetwork, head: Head, state: State) -> np.ndarray:
             payoff = game_over_payoff(t.afterstate, roller)
             exact.append(None if payoff is None else head.target(payoff))
             rows.append(t.afterstate)
-    x = encode(rows, roller)
+    x = encode(rows, roller, net.encoder)
     v = net.forward_np(x[:, : net.sizes[0]])[-1].astype(np.float64)  # [R, n]
     for i, target in enumerate(exact):
         if target is not None:

@@ -23,24 +23,43 @@ class TDLambda:
         shapes = [p.shape for p in net.params()]
         # one flat trace [n, P] matching net.flat, with per-parameter views [n, *shape] (traces)
         self.flat_traces = np.zeros((head.n, net.flat.size), dtype=np.float32)
-        self.traces = split_flat(self.flat_traces, shapes)
-        self._outer = [np.zeros(shape, dtype=np.float32) for shape in shapes[0::2]]  # scratch per weight [out, in]
+        self._traces = split_flat(self.flat_traces, shapes)
+        self._outer = [np.zeros((head.n, *shape), dtype=np.float32) for shape in shapes[0::2]]  # scratch [n, out, in]
         self._scratch = np.zeros(net.flat.size, dtype=np.float32)  # [P]
+        # The true traces are scale * flat_traces: decaying multiplies `scale` (no pass over the traces)
+        # and a gradient is added divided by it; folded back in when it gets small, and at every reset.
+        self.scale = 1.0
         self.u_prev: np.ndarray | None = None  # player-0 view of the last afterstate [n]
 
     def reset(self) -> None:
         """Start a new game (or cut the trace): zero traces, no previous afterstate."""
         self.flat_traces.fill(0.0)
+        self.scale = 1.0
         self.u_prev = None
+
+    @property
+    def traces(self) -> list[np.ndarray]:
+        """The traces, one view [n, *shape] per parameter (in params() order), at their true values."""
+        self.materialise()
+        return self._traces
+
+    def materialise(self) -> None:
+        """Fold the lazy scale into the stored traces (then `traces` hold the true values)."""
+        if self.scale != 1.0:
+            self.flat_traces *= self.scale
+            self.scale = 1.0
 
     def update(self, target: np.ndarray, alpha: float) -> np.ndarray:
         """w ← w + α δ·e for δ = target − u_prev (target already discounted); returns δ [n]."""
         assert self.u_prev is not None
         delta = (target - self.u_prev).astype(np.float32)  # [n]
         flat, scratch = self.net.flat, self._scratch
-        for k in range(len(delta)):  # elementwise into scratch: no BLAS call, no allocation
-            np.multiply(self.flat_traces[k], float(alpha * delta[k]), out=scratch)
-            flat += scratch
+        step = (alpha * self.scale) * delta
+        if len(delta) == 1:  # elementwise into scratch: no BLAS call, no allocation
+            np.multiply(self.flat_traces[0], float(step[0]), out=scratch)
+        else:
+            np.matmul(step.astype(np.float32), self.flat_traces, out=scratch)  # Σ_k α δ_k e_k in one pass
+        flat += scratch
         return delta
 
     def accumulate(
@@ -55,24 +74,27 @@ class TDLambda:
         perm, sign = h.perm[mover], h.sign[mover]
         decay = self.gamma * self.lam
         if images is None:
-            if decay != 1.0:
-                self.flat_traces *= decay
+            self.scale *= decay
+            if self.scale < 1e-8:
+                self.materialise()
             for layer, (d, a) in enumerate(self.net.backprop(acts, row)):  # d [n, out], a [in]
-                eW, eb, outer = self.traces[2 * layer], self.traces[2 * layer + 1], self._outer[layer]
-                for k in range(h.n):  # output k of the player-0 view is the mover's output perm[k]
-                    dk = d[perm[k]]
-                    np.multiply(dk[:, None], a[None, :], out=outer)  # ∇ of W: δ ⊗ input
-                    if sign > 0:
-                        eW[k] += outer
-                        eb[k] += dk
-                    else:
-                        eW[k] -= outer
-                        eb[k] -= dk
+                eW, eb = self._traces[2 * layer], self._traces[2 * layer + 1]
+                # output k of the player-0 view is the mover's output perm[k]; stored traces are / scale
+                dp = d[perm] * (sign / self.scale)
+                nz = np.flatnonzero(a)
+                if len(nz) < 0.5 * len(a):  # sparse inputs (Tesauro's units): touch the non-zero columns only
+                    eW[:, :, nz] += dp[:, :, None] * a[nz][None, None, :]
+                else:
+                    outer = self._outer[layer]
+                    np.multiply(dp[:, :, None], a[None, None, :], out=outer)  # ∇ of W for every output: δ ⊗ input
+                    eW += outer
+                eb += dp
         else:
+            self.materialise()
             sym_acts = self.net.forward_np(images)
             jacobians = [self.net.jacobian(sym_acts, r) for r in range(len(images))]
             grads = [sum(gs) for gs in zip(*jacobians, strict=True)]
-            for e, g in zip(self.traces, grads, strict=True):
+            for e, g in zip(self._traces, grads, strict=True):
                 if decay != 1.0:
                     e *= decay
                 e += g[perm] if sign > 0 else -g[perm]

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from games import TERMINAL, State, Turn
+from games import TERMINAL, Game, State, Turn
 from games.agent import cube_action_named
 from training.td.heads import Head
 from training.td.network import TDNetwork
@@ -18,9 +18,15 @@ def afterstates(state: State) -> list[Turn]:
     return state.distinct_turns()
 
 
-def encode(states: Sequence[State], player: int) -> np.ndarray:
-    """The network input for states seen by `player`: [N, D] float32 (the game's batched `observations`)."""
-    return states[0].game.observations(states, player).reshape(len(states), -1)
+def encode(states: Sequence[State], player: int, encoder: Game | None = None) -> np.ndarray:
+    """The network input for states seen by `player`: [N, D] float32 (`encoder`'s batched `observations`).
+
+    `encoder` is the game the network was trained on (TDNetwork.encoder); it reads the boards of
+    any game of the same family, so a network trained with hand features plays the plain game and its
+    cube games. Without it, the states' own game encodes them.
+    """
+    game = encoder if encoder is not None else states[0].game
+    return game.observations(states, player).reshape(len(states), -1)
 
 
 def evaluate_afterstates(net: TDNetwork, head: Head, ts: Sequence[Turn], mover: int) -> tuple[np.ndarray, list]:
@@ -49,7 +55,7 @@ def evaluate_states(net: TDNetwork, head: Head, states: Sequence[State], mover: 
     A network trained on the cubeless game reads the first units of a cube game's observation (its
     cubeless part: docs/backgammon.md), so the same network plays money games and matches.
     """
-    x = encode(states, mover)
+    x = encode(states, mover, net.encoder)
     acts = net.forward_np(x[:, : net.sizes[0]] if x.shape[1] != net.sizes[0] else x)
     eq = head.equity(acts[-1])
     for i, s in enumerate(states):

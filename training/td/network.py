@@ -36,6 +36,7 @@ class TDNetwork(nn.Module):
         self.sizes = sizes
         self.activation = activation
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes, sizes[1:], strict=False))
+        self.encoder: Game | None = None  # the game whose observations the network reads (set by its builder)
         self._f, self._df = _act(activation)
         self._views()
 
@@ -128,4 +129,5 @@ def build_network(game: Game, cfg: TDConfig) -> tuple[TDNetwork, Head]:
     head = Head(cfg.outputs, game.max_payoff)
     net = TDNetwork(input_size(game), cfg.hidden, head.n, cfg.activation)
     net.init_weights(np.random.default_rng(cfg.seed), cfg.init_scale)
+    net.encoder = game
     return net, head

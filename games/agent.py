@@ -201,6 +201,16 @@ def cubeless_only(game: Game) -> str | None:
     return None
 
 
+def boolean(text: str) -> bool:
+    """An option's true/false (also yes/no, on/off, 1/0); ValueError for anything else."""
+    word = str(text).strip().lower()
+    if word in ("true", "yes", "on", "1"):
+        return True
+    if word in ("false", "no", "off", "0"):
+        return False
+    raise ValueError(f"not true or false: {text!r}")
+
+
 def check_options(
     kind: str, arg: str | None, options: dict[str, str], accepted: dict[str, type], needs_arg: bool = False
 ) -> dict[str, Any]:

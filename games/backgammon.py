@@ -76,6 +76,7 @@ from itertools import chain
 
 import numpy as np
 
+from games.backgammon_features import NUM_FEATURES, hand_features
 from games.base import (
     CHANCE,
     TERMINAL,
@@ -88,7 +89,6 @@ from games.base import (
     as_action,
     split_turns,
 )
-from games.backgammon_features import NUM_FEATURES, hand_features
 from games.render import paint
 
 PASS = 150
@@ -306,6 +306,20 @@ class Backgammon(Game):
         if self.features == "hand":
             return np.concatenate([out, hand_features(boards)], axis=1)
         return out
+
+    def exact_value(self, state: State, player: int) -> float | None:
+        """`player`'s exact cubeless expected payoff from the one-sided bear-off database (games/backgammon_bearoff.py),
+        at a roll still to come when both sides are home and have borne off a checker (so no gammon is left)."""
+        on_roll = state._turn
+        if not (state.is_chance() or getattr(state, "cube_decision", None) == "double") or on_roll not in (0, 1):
+            return None
+        first, second = state.boards[on_roll], state.boards[1 - on_roll]
+        if not (first[0] and second[0]) or any(first[7:26]) or any(second[7:26]):
+            return None
+        from games.backgammon_bearoff import race_win_probability  # built and cached on first use (about a minute)
+
+        p = race_win_probability(first, second)
+        return 2.0 * p - 1.0 if player == on_roll else 1.0 - 2.0 * p
 
     @property
     def options(self) -> dict[str, str]:

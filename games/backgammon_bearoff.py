@@ -200,6 +200,32 @@ def expected_rolls(points: Sequence[int] | Mapping[int, int]) -> float:
     return float(mean[index[as_points(points)]])
 
 
+def in_database(board: Sequence[int]) -> bool:
+    """Whether a side's 26 counts (own frame: 0 off, 1-24 points, 25 bar) are a database position: all home or off."""
+    return not any(board[7:26])
+
+
+@functools.cache
+def _survival(max_checkers: int = MAX_CHECKERS) -> np.ndarray:
+    """P(more than n rolls needed) per position: [positions, N]."""
+    _, dist, _ = database(max_checkers)
+    return 1.0 - np.cumsum(dist, axis=1)
+
+
+def race_win_probability(on_roll: Sequence[int], other: Sequence[int], max_checkers: int = MAX_CHECKERS) -> float:
+    """P(the side on roll bears off first), both sides in the database (boards of 26 counts, own frames).
+
+    The side on roll needing n rolls wins when the other side needs n or more: the sum over n of
+    P_on(n) · P(other needs > n − 1), both playing to minimise their expected rolls (the one-sided
+    approximation, as gnubg's one-sided database makes it).
+    """
+    index, dist, _ = database(max_checkers)
+    survive = _survival(max_checkers)
+    a, b = index[tuple(on_roll[1:7])], index[tuple(other[1:7])]
+    other_at_least = np.concatenate([[1.0], survive[b, :-1]])  # P(other needs >= n), n = 0..N-1
+    return float(dist[a] @ other_at_least)
+
+
 __all__ = [
     "BearoffError",
     "bearoff_distribution",
@@ -209,8 +235,10 @@ __all__ = [
     "count_positions",
     "database",
     "expected_rolls",
+    "in_database",
     "load",
     "position_index",
     "positions",
+    "race_win_probability",
     "save",
 ]

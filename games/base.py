@@ -147,6 +147,11 @@ class Game(ABC):
             actions.extend(turn)
         return [(start, actions, tags)]
 
+    def exact_value(self, state: State, player: int) -> float | None:
+        """`player`'s exact expected payoff at `state` where the game knows it without search
+        (an endgame database), for the player on roll playing next; None where it does not (the default)."""
+        return None
+
     def opening_book(self) -> list[tuple[int, ...]]:
         """Action sequences the arena may start colour-swapped pairs from; [] when the game has none."""
         return []

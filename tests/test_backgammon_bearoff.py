@@ -230,3 +230,45 @@ def test_full_database_matches_gnubg(tmp_path, monkeypatch):
         assert bo.cache_path(15).exists()
     finally:
         bo.database.cache_clear()
+
+
+def board(points: dict[int, int]) -> tuple[int, ...]:
+    """A side's 26 counts (0 = off, 1-24, 25 = bar) from {point: checkers}; the rest borne off."""
+    return (15 - sum(points.values()), *(points.get(i, 0) for i in range(1, 26)))
+
+
+@pytest.fixture
+def small_db(tmp_path, monkeypatch):
+    """Races read the 6-checker database, built into a temporary cache."""
+    monkeypatch.setenv("SELFPLAY_CACHE_DIR", str(tmp_path))
+    real = bo.race_win_probability
+    monkeypatch.setattr(bo, "race_win_probability", lambda a, b: real(a, b, max_checkers=6))
+    return bo.race_win_probability
+
+
+def test_race_win_probabilities_by_hand(small_db):
+    # on roll: a checker on its 6-point (off in one roll 27/36, else two); other: one on its 1-point
+    assert small_db(board({6: 1}), board({1: 1})) == pytest.approx(27 / 36)
+    # a checker on the 1-point is off with any roll: the side on roll always wins
+    assert small_db(board({1: 1}), board({1: 1})) == pytest.approx(1.0)
+    # 6-point (27/36 in one roll) against 5-point (31/36): on roll wins now, or both need two and it goes first
+    assert small_db(board({6: 1}), board({5: 1})) == pytest.approx(27 / 36 + 9 / 36 * 5 / 36)
+    # two on the 6-point (one roll only with 6-6 5-5 4-4 3-3) against one on the 1-point: 4/36
+    assert small_db(board({6: 2}), board({1: 1})) == pytest.approx(4 / 36)
+
+
+def test_the_game_reads_exact_race_values_where_the_database_applies(small_db):
+    import games
+
+    bg = games.make("backgammon")
+    #  X (on roll): one checker on its 6-point     O: one on its 5-point; both have borne off 14
+    state = bg.from_points({6: 1}, {5: 1})  # X (player 0) on roll, before the roll
+    p = 27 / 36 + 9 / 36 * 5 / 36
+    assert bg.exact_value(state, 0) == pytest.approx(2 * p - 1)
+    assert bg.exact_value(state, 1) == pytest.approx(1 - 2 * p)
+    o_on_roll = bg.from_points({5: 1}, {6: 1}, player=1)
+    assert bg.exact_value(o_on_roll, 1) == pytest.approx(2 * (31 / 36 + 5 / 36 * 9 / 36) - 1)  # O on roll, 5-point
+    # not in the database: a checker outside home, nothing borne off (gammons), or the dice already rolled
+    assert bg.exact_value(bg.from_points({7: 1}, {5: 1}), 0) is None
+    assert bg.exact_value(bg.from_points({6: 1}, {1: 15}), 0) is None
+    assert bg.exact_value(bg.from_points({6: 1}, {5: 1}, dice=(2, 1)), 0) is None

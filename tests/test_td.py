@@ -315,8 +315,10 @@ def test_bad_checkpoints_are_clear_errors(tmp_path):
         load_checkpoint(path, games.make("checkers"))
     with pytest.raises(checkpoints.CheckpointError, match="hidden=\\[6\\].*\\[80\\]"):
         restore_run(path, TTT, TDConfig(hidden=[80]))
-    with pytest.raises(AgentSpecError, match="ply must be 0 or 1"):
-        make_agent(f"td:{path},ply=2", TTT)
+    with pytest.raises(AgentSpecError, match="ply must be 0, 1 or 2"):
+        make_agent(f"td:{path},ply=3", TTT)
+    with pytest.raises(AgentSpecError, match="top1 >= 1"):
+        make_agent(f"td:{path},ply=2,top1=0", TTT)
 
 
 def test_cli_trains_resumes_and_plots(tmp_path, capsys):
@@ -404,3 +406,27 @@ def test_train_asks_the_evaluate_callback_for_each_checkpoint(tmp_path):
     train(TTT, cfg, tmp_path / "none", evaluate=None)
     a, b = restore_run(out / "latest.pt", TTT, cfg), restore_run(tmp_path / "none" / "latest.pt", TTT, cfg)
     assert np.array_equal(a[0].flat, b[0].flat)
+
+
+def test_levels_outputs_from_each_side_on_a_certain_gammon_and_a_lost_race():
+    # X (on roll, 2-1) bears off its last checker; O has borne off none and nothing of it is in X's
+    # home or on the bar: a single gammon for X, whatever the roll
+    #   X: one checker on its 1-point          O: 15 checkers on its 7- to 9-points
+    game = games.make("backgammon")
+    head = Head("levels", game.max_payoff)  # [P(>=1), P(>=2), P(>=3), P(<=-1), P(<=-2), P(<=-3)]
+    state = game.from_points({1: 1}, {7: 5, 8: 5, 9: 5}, dice=(2, 1))
+    end = state.distinct_turns()[0].afterstate
+    assert end.is_terminal() and end.returns() == (2.0, -2.0)
+    x_view, o_view = head.target(end.returns()[0]), head.target(end.returns()[1])
+    assert x_view.tolist() == [1, 1, 0, 0, 0, 0] and o_view.tolist() == [0, 0, 0, 1, 1, 0]
+    assert head.to_p0(o_view, mover=1).tolist() == x_view.tolist()  # O's outputs seen from X: the same facts
+    assert head.terminal_equity(2.0) == 2.0 and head.terminal_equity(-2.0) == -2.0
+    # a lost race: O to roll needs one roll; X (who just moved) has two checkers on its 6-point
+    race = game.from_points({1: 1}, {6: 2}, player=1)  # O on roll
+    assert game.exact_value(race, 0) == pytest.approx(-1.0) and game.exact_value(race, 1) == pytest.approx(1.0)
+    net, _ = build_network(game, TDConfig(hidden=[4], outputs="levels"))
+    net.exact = True
+    from training.td import evaluate_states
+
+    eq, _ = evaluate_states(net, head, [race], 0)  # X's afterstate: certainly lost, single
+    assert eq[0] == pytest.approx(-1.0)

@@ -1,4 +1,10 @@
-"""The `td:PATH[,ply=1,top=N,cube=janowski|none]` / `td:builtin` agent: the greedy afterstate player of a TD network.
+"""The `td:PATH[,ply=0|1|2,top=N,within=E,top1=N,within1=E,exact=BOOL,cube=janowski|none]` / `td:builtin` agent.
+
+The greedy afterstate player of a TD network, searching 0, 1 or 2 plies with gnubg-style move
+filters (training/td/search.py): `top`/`within` prune after 0-ply (ply 1 defaults: every play;
+ply 2: 8 within 0.16), `top1`/`within1` after 1-ply (ply 2: 2 within 0.04); `exact=true` uses the
+game's exact values where it has them (backgammon: the one-sided bear-off database). A checkpoint may carry
+`play_defaults` (the shipped network's search setting), which apply unless the spec names them.
 
 With the doubling cube (money play, matches) it doubles, takes, drops and beavers from the network's
 cubeless probabilities through games.backgammon_equity (training/td/cube.py); `cube=none` is the
@@ -14,56 +20,57 @@ from pathlib import Path
 import numpy as np
 
 from games import Game, State, Turn
-from games.agent import AgentSpecError, Evaluation, TurnAgent, check_options, cube_action_named, is_cube_decision
+from games.agent import (
+    AgentSpecError,
+    Evaluation,
+    TurnAgent,
+    boolean,
+    check_options,
+    cube_action_named,
+    is_cube_decision,
+)
 from games.backgammon_equity import decision_word, mover_value
 from training.td.checkpoint import BUILTIN, BUILTIN_GAME, load_checkpoint
 from training.td.cube import cube_analysis
 from training.td.heads import Head
-from training.td.lookahead import afterstates, best_index, evaluate_afterstates, lookahead_equity
+from training.td.lookahead import best_index
 from training.td.network import TDNetwork
+from training.td.search import MoveFilter, search_equities
 from training.threads import single_threaded
 
 
 class TDAgent(TurnAgent):
-    """Plays the afterstate of highest equity (ply=1: after the opponent's best replies); deterministic."""
+    """Plays the afterstate of highest equity at its search depth (ply 0, 1 or 2, with a move filter); deterministic."""
 
     kind = "td"
 
     def __init__(
-        self, net: TDNetwork, head: Head, ply: int = 0, top: int = 0, seed: int | None = None, cube: str = "janowski"
-    ):
-        self.net, self.head, self.ply, self.top, self.cube = net, head, ply, top, cube
+        self, net: TDNetwork, head: Head, ply: int = 0, top: int = 0, seed: int | None = None, cube: str = "janowski",
+        move_filter: MoveFilter | None = None, exact: bool = False,
+    ):  # fmt: skip
+        self.net, self.head, self.ply, self.cube = net, head, ply, cube
+        net.exact = exact  # the game's exact values (backgammon: the bear-off database) in every ply
+        self.move_filter = move_filter or MoveFilter(top=top)
+        self.top = self.move_filter.top
         self.rng = random.Random(seed)
 
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> TDAgent:
-        """`td:PATH[,ply=1,top=N,cube=janowski|none]` or `td:builtin` (the shipped backgammon network)."""
-        opts = check_options("td", arg, options, {"ply": int, "top": int, "cube": str}, needs_arg=True)
-        ply, top, cube = opts.get("ply", 0), opts.get("top", 0), opts.get("cube", "janowski")
-        if ply not in (0, 1) or top < 0:
-            raise AgentSpecError(f"agent 'td': ply must be 0 or 1 and top >= 0, got ply={ply}, top={top}")
-        if cube not in CUBE_POLICIES:
-            raise AgentSpecError(f"agent 'td': cube must be one of {', '.join(CUBE_POLICIES)}, got {cube!r}")
+        """`td:PATH[,ply=0|1|2,top=N,within=E,top1=N,within1=E,cube=janowski|none]` or `td:builtin`.
+
+        Options a checkpoint carries (`play_defaults`: the shipped network's search) apply unless given.
+        """
+        opts = check_options("td", arg, options, SPEC_OPTIONS, needs_arg=True)
         if arg == "builtin" and game.name != BUILTIN_GAME:
             raise AgentSpecError(
                 f"td:builtin is a {BUILTIN_GAME} network; train one for {game.name} (selfplay train td) and give td:PATH"
             )
         single_threaded()  # a turn's few afterstates: threaded BLAS only adds contention (15x slower 1-ply here)
-        return load_agent(arg, game, ply=ply, top=top, seed=seed, cube=cube)  # type: ignore[arg-type]
+        return load_agent(arg, game, seed=seed, **opts)  # type: ignore[arg-type]
 
     def equities(self, state: State) -> tuple[list[Turn], np.ndarray]:
-        """Every distinct play and its equity for the mover (0-ply, or 1-ply for the ones looked at; -inf the rest)."""
-        mover = state.current_player
-        ts = afterstates(state)
-        eq, _ = evaluate_afterstates(self.net, self.head, ts, mover)
-        if self.ply and len(ts) > 1:
-            order = np.argsort(-eq, kind="stable")
-            keep = order[: self.top] if self.top else order
-            deep = np.full(len(ts), -np.inf)
-            for i in keep:
-                deep[i] = lookahead_equity(self.net, self.head, ts[i].afterstate, mover)
-            eq = deep
-        return ts, eq
+        """Every distinct play and its equity for the mover at the deepest ply it reached (-inf: filtered out)."""
+        return search_equities(self.net, self.head, state, self.ply, self.move_filter)
 
     def choose(self, state: State) -> tuple[Turn, np.ndarray]:
         """The chosen complete play and every play's equity."""
@@ -102,14 +109,30 @@ class TDAgent(TurnAgent):
 
 
 CUBE_POLICIES = ("janowski", "none")
+SPEC_OPTIONS = {
+    "ply": int, "top": int, "within": float, "top1": int, "within1": float, "cube": str, "exact": boolean,
+}  # fmt: skip
+TWO_PLY_FILTER = MoveFilter(top=8, within=0.16, top1=2, within1=0.04)  # gnubg's "Normal" filter for its 2-ply
 
 
-def load_agent(
-    path: str | Path, game: Game, ply: int = 0, top: int = 0, seed: int | None = None, cube: str = "janowski"
-) -> TDAgent:
-    """The agent of a td checkpoint ('builtin' = the shipped backgammon network)."""
+def agent_options(ply: int = 0, cube: str = "janowski", exact: bool = False, **filter_options: float) -> dict:
+    """Checked (ply, cube, exact, MoveFilter) keyword arguments of TDAgent; AgentSpecError names a bad one."""
+    if ply not in (0, 1, 2):
+        raise AgentSpecError(f"agent 'td': ply must be 0, 1 or 2, got ply={ply}")
+    if cube not in CUBE_POLICIES:
+        raise AgentSpecError(f"agent 'td': cube must be one of {', '.join(CUBE_POLICIES)}, got {cube!r}")
+    base = TWO_PLY_FILTER if ply == 2 else MoveFilter()
+    values = {**base.__dict__, **filter_options}
+    if values["top"] < 0 or values["top1"] < 1 or values["within"] < 0 or values["within1"] < 0:
+        raise AgentSpecError(f"agent 'td': top must be >= 0, top1 >= 1, within and within1 >= 0, got {filter_options}")
+    return {"ply": ply, "cube": cube, "exact": bool(exact), "move_filter": MoveFilter(**values)}
+
+
+def load_agent(path: str | Path, game: Game, seed: int | None = None, **options: object) -> TDAgent:
+    """The agent of a td checkpoint ('builtin' = the shipped backgammon network), its play defaults under `options`."""
     path = BUILTIN if str(path) == "builtin" else Path(path)
-    net, head, _, _ = load_checkpoint(path, game)
-    agent = TDAgent(net, head, ply=ply, top=top, seed=seed, cube=cube)
+    net, head, _, payload = load_checkpoint(path, game)
+    defaults = dict(payload.get("extra", {}).get("play_defaults") or {})
+    agent = TDAgent(net, head, seed=seed, **agent_options(**{**defaults, **options}))  # type: ignore[arg-type]
     agent.checkpoint_path = path  # the arena hashes it into the agent's identity
     return agent

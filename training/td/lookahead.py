@@ -1,4 +1,7 @@
-"""Afterstates and move choice: every distinct play's afterstate, its equity (0-ply), and 1-ply lookahead."""
+"""Afterstates and move choice: every distinct play's afterstate, its equity (0-ply), and 1-ply lookahead.
+
+Deeper search and move filters: training/td/search.py.
+"""
 
 from __future__ import annotations
 
@@ -62,12 +65,16 @@ def evaluate_states(net: TDNetwork, head: Head, states: Sequence[State], mover: 
         payoff = game_over_payoff(s, mover)
         if payoff is not None:
             eq[i] = head.terminal_equity(payoff)
+        elif net.exact:
+            exact = s.game.exact_value(s, mover)  # backgammon: the bear-off database
+            if exact is not None:
+                eq[i] = exact
     return eq, acts
 
 
 def reply_equity(net: TDNetwork, head: Head, node: State, mover: int) -> float:
     """Equity for `mover` of a state where someone is to decide and picks its best 0-ply play."""
-    return _replies_equity(net, head, [(1.0, node)], mover)
+    return replies_equity(net, head, [(1.0, node)], mover)
 
 
 def past_cube(state: State) -> State:
@@ -84,11 +91,11 @@ def lookahead_equity(net: TDNetwork, head: Head, after: State, mover: int) -> fl
         return head.terminal_equity(payoff)
     after = past_cube(after)
     if after.is_chance():
-        return _replies_equity(net, head, [(p, after.apply(o)) for o, p in after.chance_outcomes()], mover)
+        return replies_equity(net, head, [(p, after.apply(o)) for o, p in after.chance_outcomes()], mover)
     return reply_equity(net, head, after, mover)
 
 
-def _replies_equity(net: TDNetwork, head: Head, nodes: Sequence[tuple[float, State]], mover: int) -> float:
+def replies_equity(net: TDNetwork, head: Head, nodes: Sequence[tuple[float, State]], mover: int) -> float:
     """Σ p · (equity for `mover` after the best 0-ply play at node), all replies in one forward pass per player."""
     total = 0.0
     groups: dict[int, list] = {}  # deciding player -> [(p, first row, end row)], afterstates

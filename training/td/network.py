@@ -37,6 +37,7 @@ class TDNetwork(nn.Module):
         self.activation = activation
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes, sizes[1:], strict=False))
         self.encoder: Game | None = None  # the game whose observations the network reads (set by its builder)
+        self.exact = False  # play: the game's exact values where it has them (backgammon's bear-off database)
         self._f, self._df = _act(activation)
         self._views()
 

@@ -1,0 +1,146 @@
+"""Backgammon hand features (games/backgammon_features.py): the shot table, hand-drawn positions, the engine as oracle."""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+
+import games
+from games.backgammon_features import FEATURE_NAMES, NUM_FEATURES, hand_features, shots
+from games.base import sample_outcome
+
+BG = games.make("backgammon")
+FEAT = games.make("backgammon", features="hand")
+
+
+def side(points: dict[int, int]) -> np.ndarray:
+    """One side's 26 counts [1, 26] (0 = off, 1-24, 25 = bar) from {point: checkers}; the rest borne off."""
+    board = np.zeros((1, 26), dtype=np.uint8)
+    for p, n in points.items():
+        board[0, p] = n
+    board[0, 0] = 15 - sum(points.values())
+    return board
+
+
+def features(state, player: int) -> dict[str, float]:
+    return dict(zip(FEATURE_NAMES, FEAT.observations([state], player)[0, 204:].tolist(), strict=True))
+
+
+# The classic table of shots (of 36) at a lone blot from a single checker d pips away, nothing in between.
+SHOTS = {
+    1: 11,
+    2: 12,
+    3: 14,
+    4: 15,
+    5: 15,
+    6: 17,
+    7: 6,
+    8: 6,
+    9: 5,
+    10: 3,
+    11: 2,
+    12: 3,
+    15: 1,
+    16: 1,
+    18: 1,
+    20: 1,
+    24: 1,
+}
+
+
+@pytest.mark.parametrize("distance", range(1, 25))
+def test_shots_at_a_blot_follow_the_classic_table(distance):
+    # my blot on my 24-point; the attacker on my point 24 - d (their 1 + d), or on their bar for d = 24
+    me = side({24: 1})
+    them = side({25: 1} if distance == 24 else {1 + distance: 1})
+    assert round(float(shots(me, them)[0]) * 36) == SHOTS.get(distance, 0)
+
+
+def test_made_points_block_combination_shots():
+    #  attacker on my 12-point, my blot on my 18-point (6 away); I hold my 14, 15 and 16 points
+    #  (2, 3 and 4 pips from the attacker): 2-2, 3-3 and 4-2 are blocked, 5-1 still hits through 17 or 13
+    me = side({18: 1, 14: 2, 15: 2, 16: 2})
+    them = side({13: 1})  # their 13-point is my 12-point
+    assert round(float(shots(me, them)[0]) * 36) == 11 + 2
+
+
+def test_a_checker_on_the_bar_shoots_only_by_entering():
+    # their checker on the bar enters on my points 1-6: my blot on my 4-point is hit by 4s and
+    # 3-1, 2-2, 1-1 (15 rolls); their checker on my 3-point could hit with 1s, but must enter first
+    me = side({4: 1})
+    assert round(float(shots(me, side({25: 1, 22: 1}))[0]) * 36) == 15
+    assert round(float(shots(me, side({22: 1}))[0]) * 36) == 11
+
+
+def test_the_start_position_by_hand():
+    # X's 24-point anchor, 13-, 8-, 6-points; 167 pips; O's 6-point is X's 19-point, in front of X's back checkers
+    state = BG.initial_state()
+    f = features(state, 0)
+    assert f["own_pips"] == pytest.approx(1.0) and f["opp_pips"] == pytest.approx(1.0)
+    assert f["own_back"] == pytest.approx(2 / 15) and f["own_home"] == pytest.approx(5 / 15)
+    assert f["own_board"] == pytest.approx(1 / 6) and f["own_prime"] == pytest.approx(1 / 6)
+    assert f["own_anchors"] == pytest.approx(1 / 2) and f["own_blots"] == 0.0 and f["own_shots"] == 0.0
+    assert f["own_blockade"] == pytest.approx(1 / 6)
+    assert f["contact"] == 1.0
+    assert [f[k.replace("own_", "opp_")] for k in FEATURE_NAMES[:9]] == [f[k] for k in FEATURE_NAMES[:9]]
+
+
+def test_a_prime_a_blot_and_a_race():
+    #  X: 3-, 4-, 5-, 6-, 7-points made (a 5-prime), a blot on the 9    O: two checkers back on X's 2-point (O's 23)
+    state = BG.from_points({3: 2, 4: 2, 5: 2, 6: 2, 7: 2, 9: 1}, {23: 2})
+    f = features(state, 0)
+    assert f["own_prime"] == pytest.approx(5 / 6) and f["own_board"] == pytest.approx(4 / 6)
+    assert f["own_blots"] == pytest.approx(1 / 5)
+    # O's checkers on X's 2-point hit the blot 7 away only with 6-1 played 6 first (via X's 8): 5-2 and
+    # 4-3 land on X's made points whichever die goes first
+    assert f["own_shots"] == pytest.approx(2 / 36)
+    # O's rearmost checkers (its 23-point, in X's home) face X's 3-8 points: five of those six are made
+    assert f["opp_blockade"] == pytest.approx(5 / 6) and f["opp_back"] == pytest.approx(2 / 15)
+    assert f["contact"] == 1.0
+    race = BG.from_points({3: 2, 4: 2, 9: 1}, {10: 2, 6: 3})  # O's 10-point is X's 15: everyone is past
+    assert features(race, 0)["contact"] == 0.0 and features(race, 1)["contact"] == 0.0
+
+
+def test_observation_appends_the_features_after_tesauros_units():
+    assert FEAT.observation_shape == (204 + NUM_FEATURES,) and BG.observation_shape == (204,)
+    rng = random.Random(2)
+    state = FEAT.initial_state()
+    for _ in range(40):
+        action = sample_outcome(state, rng) if state.is_chance() else rng.choice(state.legal_actions())
+        state = state.apply(action)
+        if state.is_terminal():
+            break
+        for player in (0, 1):
+            one = state.observation(player)
+            assert one.shape == (223,) and np.array_equal(one, FEAT.observations([state], player)[0])
+            assert np.array_equal(one[:204], BG.observations([state], player)[0])
+    assert hand_features(np.zeros((0, 2, 26), dtype=np.uint8)).shape == (0, NUM_FEATURES)
+
+
+def test_shots_agree_with_the_engines_hitting_plays():
+    # the engine is the oracle: on how many of 36 rolls does the player to roll have a legal play that
+    # hits? The feature ignores the rule that both dice must be played (a rare difference)
+    rng, agree, total = random.Random(1), 0, 0
+    for _ in range(12):
+        state = BG.initial_state()
+        while not state.is_terminal():
+            if state.is_chance():
+                state = state.apply(sample_outcome(state, rng))
+                continue
+            state = rng.choice(state.distinct_turns()).afterstate
+            if state.is_terminal():
+                break
+            attacker, victim = state.turn, 1 - state.turn
+            if state.boards[attacker][25]:
+                continue
+            engine = 0
+            for outcome, p in state.chance_outcomes():
+                rolled = state.apply(outcome)
+                if any(t.afterstate.boards[victim][25] > state.boards[victim][25] for t in rolled.distinct_turns()):
+                    engine += round(p * 36)
+            me, them = (np.array([state.boards[s]], dtype=np.uint8) for s in (victim, attacker))
+            agree += round(float(shots(me, them)[0]) * 36) == engine
+            total += 1
+    assert total > 500 and agree / total >= 0.99

@@ -1,0 +1,86 @@
+"""TD search (training/td/search.py): the move filter, 2-ply equities against a slow recursion, agent options."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import games
+from selfplay.agents import make_agent
+from training.td import BUILTIN, load_checkpoint
+from training.td.lookahead import afterstates, evaluate_states, game_over_payoff, lookahead_equity
+from training.td.search import MoveFilter, search_equities, survivors, two_ply
+
+BG = games.make("backgammon")
+
+
+def test_survivors_keep_at_most_top_within_the_margin_best_first():
+    eq = np.array([0.10, 0.30, -np.inf, 0.25, 0.14, 0.29])
+    assert survivors(eq, top=0, within=np.inf).tolist() == [1, 5, 3, 4, 0]
+    assert survivors(eq, top=0, within=0.06).tolist() == [1, 5, 3]  # 0.30 - 0.06 = 0.24
+    assert survivors(eq, top=2, within=0.16).tolist() == [1, 5]
+    assert survivors(np.full(3, -np.inf), top=2, within=1.0).tolist() == []
+
+
+def _zero_ply(net, head, state, player):
+    """Equity for `player` of a state `player` has just made (exact when the game is over), the slow way."""
+    payoff = game_over_payoff(state, player)
+    if payoff is not None:
+        return head.terminal_equity(payoff)
+    return float(evaluate_states(net, head, [state], player)[0][0])
+
+
+def _slow_two_ply(net, head, after, mover):
+    """2-ply by the definition: opponent's roll, its best 0-ply reply, our roll, our best 0-ply play."""
+    total = 0.0
+    for o, p in after.chance_outcomes():
+        node = after.apply(o)
+        replies = [t.afterstate for t in afterstates(node)]
+        reply = max(replies, key=lambda s: _zero_ply(net, head, s, 1 - mover))
+        if reply.is_terminal():
+            total += p * _zero_ply(net, head, reply, mover)
+            continue
+        for o2, q in reply.chance_outcomes():
+            ours = [t.afterstate for t in afterstates(reply.apply(o2))]
+            total += p * q * max(_zero_ply(net, head, s, mover) for s in ours)
+    return total
+
+
+def test_two_ply_equals_the_slow_recursion_in_a_bear_off():
+    #  X (on roll, 6-5): 1-pt x2, 3-pt x1, 5-pt x2     O: 2-pt x2, 4-pt x1, 6-pt x1 (its own frame)
+    net, head = load_checkpoint(BUILTIN, BG)[:2]
+    state = BG.from_points({1: 2, 3: 1, 5: 2}, {2: 2, 4: 1, 6: 1}, dice=(6, 5))
+    mover = state.current_player
+    for turn in afterstates(state):
+        fast = two_ply(net, head, turn.afterstate, mover)
+        assert fast == pytest.approx(_slow_two_ply(net, head, turn.afterstate, mover), abs=1e-5)
+
+
+def test_the_filter_searches_deeper_only_the_plays_it_keeps():
+    # X to play 3-1 at the start: 0-ply keeps the best 3, 1-ply the best 2 within 1.0 (whatever the network);
+    # the rest stay at -inf, the kept ones hold their 1-ply (or 2-ply) values exactly
+    net, head = load_checkpoint(BUILTIN, BG)[:2]
+    state = BG.initial_state().apply(BG.roll_outcome(3, 1, opening=True))
+    mover = state.current_player
+    ts, eq0 = search_equities(net, head, state, 0, MoveFilter())
+    kept = survivors(eq0, 3, np.inf)
+    assert len(kept) == 3
+    ts1, eq1 = search_equities(net, head, state, 1, MoveFilter(top=3))
+    assert [t.actions for t in ts1] == [t.actions for t in ts]
+    assert set(np.flatnonzero(np.isfinite(eq1))) == set(kept)
+    for i in kept:
+        assert eq1[i] == pytest.approx(lookahead_equity(net, head, ts[i].afterstate, mover), abs=1e-9)
+    _, eq2 = search_equities(net, head, state, 2, MoveFilter(top=3, top1=2, within1=1.0))
+    finalists = survivors(eq1, 2, 1.0)
+    assert len(finalists) == 2
+    assert set(np.flatnonzero(np.isfinite(eq2))) == set(finalists)
+    for i in finalists:
+        assert eq2[i] == pytest.approx(two_ply(net, head, ts[i].afterstate, mover), abs=1e-9)
+
+
+def test_td_spec_options_build_the_filter_and_two_ply_defaults_to_gnubgs():
+    agent = make_agent("td:builtin,ply=2", BG)
+    assert (agent.ply, agent.move_filter) == (2, MoveFilter(top=8, within=0.16, top1=2, within1=0.04))
+    agent = make_agent("td:builtin,ply=2,top=5,within1=0.1", BG)
+    assert agent.move_filter == MoveFilter(top=5, within=0.16, top1=2, within1=0.1)
+    assert make_agent("td:builtin,ply=1,top=4", BG).move_filter.top == 4

@@ -1,0 +1,124 @@
+"""Move choice by n-ply search with gnubg-style move filters: 0-ply prunes, 1-ply re-ranks, 2-ply decides.
+
+Plies count the opponent's replies looked at, as gnubg counts them:
+- 0-ply: the network's equity of each afterstate.
+- 1-ply: the mean, over the opponent's 21 rolls, of the equity after its best 0-ply reply.
+- 2-ply: the mean, over the opponent's 21 rolls, of the 1-ply value of the position after its
+  best 0-ply reply (so the mean over our 21 rolls after that of our best 0-ply play): the
+  opponent's reply is picked by 0-ply, the position it leaves is valued by looking one more roll
+  ahead. Every reply of one candidate goes through the network in one forward pass per player.
+
+The move filter, level by level (`MoveFilter`): after 0-ply keep at most `top` plays within `within`
+equity of the best; with ply 2, after 1-ply keep at most `top1` within `within1` of the best,
+and only those are searched to 2-ply. gnubg's default filter for its 2-ply is 8 within 0.16, then 2
+within 0.04 (its "Normal" setting); equities here are cubeless points per game.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from games import State, Turn
+from training.td.heads import Head
+from training.td.lookahead import (
+    afterstates,
+    evaluate_afterstates,
+    evaluate_states,
+    game_over_payoff,
+    lookahead_equity,
+    past_cube,
+    replies_equity,
+)
+from training.td.network import TDNetwork
+
+
+@dataclass(frozen=True)
+class MoveFilter:
+    """Which plays survive each level: at most `top` within `within` after 0-ply (0 / inf: all), `top1`/`within1` after 1-ply."""
+
+    top: int = 0
+    within: float = math.inf
+    top1: int = 2
+    within1: float = 0.04
+
+
+def survivors(eq: np.ndarray, top: int, within: float) -> np.ndarray:
+    """Indices of the plays kept: best first, at most `top` (0: all), equity within `within` of the best."""
+    order = np.argsort(-eq, kind="stable")
+    order = order[np.isfinite(eq[order])]
+    if len(order) == 0:
+        return order
+    keep = order[eq[order] >= eq[order[0]] - within]
+    return keep[:top] if top else keep
+
+
+def best_replies(net: TDNetwork, head: Head, nodes: Sequence[tuple[float, State]]) -> list[tuple[float, State]]:
+    """For each (p, decision node): (p, the afterstate of its player's best 0-ply play); one pass per player."""
+    out: list[tuple[float, State] | None] = [None] * len(nodes)
+    groups: dict[int, tuple[list[tuple[int, int, int]], list[State]]] = {}
+    for i, (_, node) in enumerate(nodes):
+        spans, states = groups.setdefault(node.current_player, ([], []))
+        ts = afterstates(node)
+        spans.append((i, len(states), len(states) + len(ts)))
+        states.extend(t.afterstate for t in ts)
+    for player, (spans, states) in groups.items():
+        eq, _ = evaluate_states(net, head, states, player)
+        for i, lo, hi in spans:
+            out[i] = (nodes[i][0], states[lo + int(np.argmax(eq[lo:hi]))])
+    return out  # type: ignore[return-value]
+
+
+def two_ply(net: TDNetwork, head: Head, after: State, mover: int) -> float:
+    """2-ply equity for `mover` of its afterstate (see the module docstring)."""
+    payoff = game_over_payoff(after, mover)
+    if payoff is not None:
+        return head.terminal_equity(payoff)
+    node = past_cube(after)
+    rolls = [(p, node.apply(o)) for o, p in node.chance_outcomes()] if node.is_chance() else [(1.0, node)]
+    total, live = 0.0, []
+    for p, decision in rolls:
+        pay = game_over_payoff(decision, mover)
+        if pay is not None:
+            total += p * head.terminal_equity(pay)
+        else:
+            live.append((p, decision))
+    deeper: list[tuple[float, State]] = []  # (probability, our decision node after the opponent's reply and our roll)
+    for p, reply in best_replies(net, head, live):
+        pay = game_over_payoff(reply, mover)
+        if pay is not None:
+            total += p * head.terminal_equity(pay)
+            continue
+        ours = past_cube(reply)
+        if ours.is_chance():
+            deeper.extend((p * q, ours.apply(o)) for o, q in ours.chance_outcomes())
+        else:
+            deeper.append((p, ours))
+    return total + (replies_equity(net, head, deeper, mover) if deeper else 0.0)
+
+
+def search_equities(
+    net: TDNetwork, head: Head, state: State, ply: int, move_filter: MoveFilter
+) -> tuple[list[Turn], np.ndarray]:
+    """Every distinct play at `state` and its equity for the mover at the deepest ply it reached (-inf: pruned)."""
+    mover = state.current_player
+    ts = afterstates(state)
+    eq, _ = evaluate_afterstates(net, head, ts, mover)
+    if ply == 0 or len(ts) == 1:
+        return ts, eq
+    kept = survivors(eq, move_filter.top, move_filter.within)
+    deep = np.full(len(ts), -np.inf)
+    for i in kept:
+        deep[i] = lookahead_equity(net, head, ts[i].afterstate, mover)
+    if ply == 1 or len(kept) == 1:
+        return ts, deep
+    finalists = survivors(deep, move_filter.top1, move_filter.within1)
+    if len(finalists) == 1:  # the 1-ply filter has decided: no 2-ply search needed
+        return ts, np.where(np.arange(len(ts)) == finalists[0], deep, -np.inf)
+    deeper = np.full(len(ts), -np.inf)
+    for i in finalists:
+        deeper[i] = two_ply(net, head, ts[i].afterstate, mover)
+    return ts, deeper

@@ -68,69 +68,85 @@ _POINT_BITS = np.uint64(1) << np.arange(26, dtype=np.uint64)  # [26]
 
 
 def _bits(mask: np.ndarray) -> np.ndarray:
-    """Bool [N, L] (L <= 26) -> uint64 [N] with bit i set where mask[:, i]."""
-    return (mask * _POINT_BITS[: mask.shape[1]]).sum(axis=1, dtype=np.uint64)
+    """Bool [..., L] (L <= 26) -> uint64 [...] with bit i set where mask[..., i]."""
+    return (mask * _POINT_BITS[: mask.shape[-1]]).sum(axis=-1, dtype=np.uint64)
 
 
-def shots(me: np.ndarray, them: np.ndarray) -> np.ndarray:
-    """The fraction of 36 rolls on which `them` can hit a blot of `me`: [N] (boards [N, 26], own frames)."""
-    # `them` seen in me's frame: their point j is my point 25 - j, their bar is my point 0
-    att = them[:, ::-1] > 0  # [N, 26]: index k = my point k; index 25 (their borne-off checkers) cleared below
-    att[:, 25] = False
-    att[att[:, 0], 1:] = False  # with a checker on the bar only the entering checker's shots count
-    blot = me == 1
-    blot[:, [0, 25]] = False
-    is_open = me < 2
-    is_open[:, [0, 25]] = True
-    attackers, blots, is_open = (_bits(x)[:, None] for x in (att, blot, is_open))  # [N, 1] each
-    hit = (attackers << _TOTALS) & blots  # [N, P]: bits at the targets
+def _mask(points: range) -> np.uint64:
+    return np.uint64(sum(1 << i for i in points))
+
+
+_POINTS, _HOME_BOARD, _OTHER_HOME = _mask(range(1, 25)), _mask(range(1, 7)), _mask(range(19, 25))
+_ONE = np.uint64(1)
+
+
+def _hits(attackers: np.ndarray, blots: np.ndarray, is_open: np.ndarray) -> np.ndarray:
+    """The fraction of 36 rolls with a hitting path, from bit masks [N] in the blot owner's frame."""
+    hit = (attackers[:, None] << _TOTALS) & blots[:, None]  # [N, P]: bits at the targets
     for j in range(3):
-        hit &= (is_open << _SHIFTS[:, j]) | _ABSENT[:, j]
+        hit &= (is_open[:, None] << _SHIFTS[:, j]) | _ABSENT[:, j]
     rolls = ((hit != 0).astype(np.float32) @ _MEMBER) > 0  # [N, 21]
     return rolls.astype(np.float32) @ ROLL_WEIGHTS / 36.0
 
 
-def _longest_run(made: np.ndarray) -> np.ndarray:
-    """The longest run of consecutive True along the last axis (at most 26): [N, L] bool -> [N] int."""
-    x = _bits(made)
-    length = np.zeros(len(made), dtype=np.int64)
+def _masks(me: np.ndarray, them: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(made, blot, attackers) bit masks [N] of `me` against `them`, all in me's frame (attackers: their checkers)."""
+    made, blot = _bits(np.stack([me >= 2, me == 1])) & _POINTS  # [2, N]
+    att = them[:, ::-1] > 0  # index k = my point k (0: their bar); index 25 is their borne-off checkers
+    attackers = _bits(att[:, :25])
+    attackers = np.where(them[:, 25] > 0, _ONE, attackers)  # on the bar: only the entering checker's shots count
+    return made, blot, attackers
+
+
+def shots(me: np.ndarray, them: np.ndarray) -> np.ndarray:
+    """The fraction of 36 rolls on which `them` can hit a blot of `me`: [N] (boards [N, 26], own frames)."""
+    made, blot, attackers = _masks(me, them)
+    return _hits(attackers, blot, ~made)
+
+
+def _longest_run(bits: np.ndarray) -> np.ndarray:
+    """The longest run of consecutive set bits: uint64 [N] -> int [N]."""
+    x = bits.copy()
+    length = np.zeros(len(bits), dtype=np.int64)
     while x.any():  # each pass shortens every run by one
         length += x != 0
-        x &= x >> np.uint64(1)
+        x &= x >> _ONE
     return length
+
+
+def _highest_bit(bits: np.ndarray) -> np.ndarray:
+    """The index of the highest set bit, 0 for 0: uint64 [N] -> int [N] (exact below 2**53)."""
+    return np.floor(np.log2(np.maximum(bits, _ONE).astype(np.float64))).astype(np.int64)
 
 
 def rearmost(board: np.ndarray) -> np.ndarray:
     """The point of each board's rearmost checker in its own frame (bar = 25, 0 when all are off): [N]."""
-    occupied = board[:, 1:26] > 0  # [N, 25]: points 1..24 and the bar
-    rear = 25 - np.argmax(occupied[:, ::-1], axis=1)
-    return np.where(occupied.any(axis=1), rear, 0)
+    return _highest_bit(_bits(board[:, 1:26] > 0) << _ONE)
 
 
-_PIPS = np.arange(26, dtype=np.float32)  # a checker on point i (bar 25) is i pips from home; off: 0
-_BACK = np.isin(np.arange(26), list(range(19, 26))).astype(np.float32)
-_HOME = np.isin(np.arange(26), list(range(1, 7))).astype(np.float32)
+_COUNTS = np.zeros((26, 3), dtype=np.float32)  # counts [N, 26] @ _COUNTS -> pips/167, back/15, home/15
+_COUNTS[:, 0] = np.arange(26) / 167.0  # a checker on point i (bar 25) is i pips from home; off: 0
+_COUNTS[19:26, 1] = 1 / 15.0
+_COUNTS[1:7, 2] = 1 / 15.0
 
 
 def _sides(me: np.ndarray, them: np.ndarray) -> np.ndarray:
     """The nine per-side units of `me` against `them`: [N, 9] (boards [N, 26] uint8, own frames)."""
     n = len(me)
-    out = np.zeros((n, len(SIDE_NAMES)), dtype=np.float32)
-    counts = me.astype(np.float32)  # [N, 26]
-    made = me[:, 1:25] >= 2  # [N, 24]
-    out[:, 0] = counts @ _PIPS / 167.0
-    out[:, 1] = counts @ _BACK / 15.0
-    out[:, 2] = counts @ _HOME / 15.0
-    out[:, 3] = made[:, 0:6].sum(axis=1) / 6.0
-    out[:, 4] = _longest_run(made) / 6.0  # points 1..24 only
-    out[:, 5] = made[:, 18:24].sum(axis=1) / 2.0
-    out[:, 6] = (me[:, 1:25] == 1).sum(axis=1) / 5.0
-    out[:, 7] = shots(me, them)
+    out = np.empty((n, len(SIDE_NAMES)), dtype=np.float32)
+    out[:, 0:3] = me.astype(np.float32) @ _COUNTS
+    made, blot, attackers = _masks(me, them)
+    out[:, 3] = np.bitwise_count(made & _HOME_BOARD) / 6.0
+    out[:, 4] = _longest_run(made) / 6.0
+    out[:, 5] = np.bitwise_count(made & _OTHER_HOME) / 2.0
+    out[:, 6] = np.bitwise_count(blot) / 5.0
+    out[:, 7] = _hits(attackers, blot, ~made)
     # blockade: their made points on my points r-6 .. r-1 in front of my rearmost checker r (bar = 25)
-    their_made = np.zeros((n, 26), dtype=bool)  # in my frame, index 1..24
-    their_made[:, 1:25] = them[:, 24:0:-1] >= 2
-    idx = np.clip(rearmost(me)[:, None] - np.arange(1, 7)[None, :], 0, 25)  # [N, 6]
-    out[:, 8] = np.take_along_axis(their_made, idx, axis=1).sum(axis=1) / 6.0  # index 0 is never made
+    their_made = _bits((them[:, ::-1] >= 2)[:, :25]) & _POINTS  # their point j is my point 25 - j
+    rear = rearmost(me).astype(np.uint64)
+    low = np.maximum(rear.astype(np.int64) - 6, 0).astype(np.uint64)
+    window = ((_ONE << rear) - _ONE) & ~((_ONE << low) - _ONE)
+    out[:, 8] = np.bitwise_count(their_made & window) / 6.0
     return out
 
 

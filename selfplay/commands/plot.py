@@ -3,8 +3,8 @@
 Every row of metrics.jsonl is a JSON object; nested objects are reached with dotted keys
 (AlphaZero's `eval.minimax.score`, `train.loss_value`). The x axis is `--x` (default the first
 of games/iteration/step/episodes found). Without `--y` the plot has one panel per kind of
-curve the run has: scores (keys ending in `score`, in [0, 1]), Elo (keys ending in `elo`) and
-losses (keys containing `loss`); `--y` (shell-style patterns, repeatable) draws just those keys.
+curve the run has: scores (keys ending in `score`, in [0, 1]), points per game (keys ending in
+`ppg`: backgammon's gammons count), Elo (keys ending in `elo`) and losses (keys containing `loss`); `--y` (shell-style patterns, repeatable) draws just those keys.
 A row without a key (an iteration that was not evaluated) is a gap in that curve.
 """
 
@@ -18,7 +18,7 @@ from typing import Any
 
 from training.run import atomic_target
 
-PANELS = (("score", ("*score",)), ("Elo", ("*elo",)), ("loss", ("*loss*",)))
+PANELS = (("score", ("*score",)), ("points per game", ("*ppg",)), ("Elo", ("*elo",)), ("loss", ("*loss*",)))
 X_CANDIDATES = ("games", "iteration", "step", "episodes")
 
 

@@ -81,13 +81,10 @@ class TDLambda:
                 eW, eb = self._traces[2 * layer], self._traces[2 * layer + 1]
                 # output k of the player-0 view is the mover's output perm[k]; stored traces are / scale
                 dp = d[perm] * (sign / self.scale)
-                nz = np.flatnonzero(a)
-                if len(nz) < 0.5 * len(a):  # sparse inputs (Tesauro's units): touch the non-zero columns only
-                    eW[:, :, nz] += dp[:, :, None] * a[nz][None, None, :]
-                else:
-                    outer = self._outer[layer]
-                    np.multiply(dp[:, :, None], a[None, None, :], out=outer)  # ∇ of W for every output: δ ⊗ input
-                    eW += outer
+                # dense: indexing the non-zero input columns (strided) measured 2x slower than this
+                outer = self._outer[layer]
+                np.multiply(dp[:, :, None], a[None, None, :], out=outer)  # ∇ of W for every output: δ ⊗ input
+                eW += outer
                 eb += dp
         else:
             self.materialise()

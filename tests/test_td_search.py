@@ -84,3 +84,19 @@ def test_td_spec_options_build_the_filter_and_two_ply_defaults_to_gnubgs():
     agent = make_agent("td:builtin,ply=2,top=5,within1=0.1", BG)
     assert agent.move_filter == MoveFilter(top=5, within=0.16, top1=2, within1=0.1)
     assert make_agent("td:builtin,ply=1,top=4", BG).move_filter.top == 4
+
+
+def test_an_exported_network_carries_its_play_defaults(tmp_path):
+    from selfplay.agents import AgentSpecError
+    from training.td import export_network
+
+    dest = export_network(BUILTIN, tmp_path / "net.pt", BG, "ply=2,top=4,exact=true")
+    agent = make_agent(f"td:{dest}", BG)
+    assert (agent.ply, agent.move_filter.top, agent.net.exact) == (2, 4, True)
+    bare = make_agent(f"td:{dest},ply=0,exact=false", BG)  # the spec wins
+    assert (bare.ply, bare.net.exact) == (0, False)
+    with pytest.raises(AgentSpecError, match="has no option 'depth'"):
+        export_network(BUILTIN, tmp_path / "bad.pt", BG, "depth=2")
+    with pytest.raises(AgentSpecError, match="option exact='maybe' is not a boolean"):
+        export_network(BUILTIN, tmp_path / "bad.pt", BG, "exact=maybe")
+    assert not (tmp_path / "bad.pt").exists()

@@ -46,6 +46,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resume", action="store_true", help="continue OUT/latest.pt exactly (--games is the new total)")
     p.add_argument("--db", default=None, help="arena database for the evaluation games (default OUT/arena.sqlite)")
     p.add_argument("--export", metavar="PT", help="afterwards, write the final network alone (no traces) to PT")
+    p.add_argument(
+        "--play-defaults",
+        metavar="OPTIONS",
+        default="",
+        help="with --export: td agent options the exported network plays with by default, e.g. ply=2,exact=true",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -118,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     last = train(game, cfg, out, resume=args.resume, evaluate=evaluate, progress=progress)
     bar.close()
     if args.export:
-        print(f"exported: {export_network(out / 'latest.pt', args.export, game)}")
+        print(f"exported: {export_network(out / 'latest.pt', args.export, game, args.play_defaults)}")
     print(
         f"{game.name}: {last['games']} games, {last.get('turns', 0)} turns, "
         f"{last.get('turns_per_s', 0):.0f} turns/s -> td:{out / 'latest.pt'} (best: td:{out / 'best.pt'})"

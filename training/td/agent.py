@@ -128,6 +128,14 @@ def agent_options(ply: int = 0, cube: str = "janowski", exact: bool = False, **f
     return {"ply": ply, "cube": cube, "exact": bool(exact), "move_filter": MoveFilter(**values)}
 
 
+def parse_play_defaults(text: str, game: Game) -> dict[str, object]:
+    """`"ply=2,exact=true"` -> {"ply": 2, "exact": True}, checked as td agent options; AgentSpecError if not."""
+    options = dict(part.split("=", 1) if "=" in part else (part, "") for part in text.split(",") if part.strip())
+    opts = check_options("td", "PATH", {k.strip(): v.strip() for k, v in options.items()}, SPEC_OPTIONS, needs_arg=True)
+    agent_options(**opts)
+    return opts
+
+
 def load_agent(path: str | Path, game: Game, seed: int | None = None, **options: object) -> TDAgent:
     """The agent of a td checkpoint ('builtin' = the shipped backgammon network), its play defaults under `options`."""
     path = BUILTIN if str(path) == "builtin" else Path(path)

@@ -36,9 +36,12 @@ def _set_rng_state(rng: random.Random, text: str) -> None:
 def save_checkpoint(
     path: str | Path, game: Game, net: TDNetwork, cfg: TDConfig, games_done: int, turns_done: int,
     rng: random.Random | None = None, td: TDLambda | None = None, slim: bool = False,
+    play_defaults: dict[str, Any] | None = None,
 ) -> Path:  # fmt: skip
-    """Write the run's state atomically (slim: the network only, for shipping)."""
+    """Write the run's state atomically (slim: the network only, for shipping; play_defaults: its agent options)."""
     extra: dict[str, Any] = {"turns": int(turns_done), "sizes": list(net.sizes)}
+    if play_defaults:
+        extra["play_defaults"] = dict(play_defaults)
     if not slim:
         extra["alpha"] = cfg.alpha_at(games_done)  # the "optimiser": plain SGD on the TD error
         if rng is not None:
@@ -102,10 +105,18 @@ def _trained_game(path: str | Path, game: Game, options: dict[str, Any]) -> Game
     return trained
 
 
-def export_network(src: str | Path, dest: str | Path, game: Game) -> Path:
-    """Write `src`'s network, config and counts without traces or generator state (the shipped form)."""
+def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults: str = "") -> Path:
+    """Write `src`'s network, config and counts without traces or generator state (the shipped form).
+
+    `play_defaults` ("ply=2,exact=true") are td agent options stored with it: `td:DEST` plays with them
+    unless its spec says otherwise (AgentSpecError for options the agent does not take).
+    """
+    from training.td.agent import parse_play_defaults  # the agent module imports this one
+
+    defaults = parse_play_defaults(play_defaults, game)
     net, _, cfg, payload = load_checkpoint(src, game)
-    return save_checkpoint(dest, game, net, cfg, int(payload["step"]), int(payload["extra"].get("turns", 0)), slim=True)
+    steps, turns = int(payload["step"]), int(payload["extra"].get("turns", 0))
+    return save_checkpoint(dest, game, net, cfg, steps, turns, slim=True, play_defaults=defaults)
 
 
 def restore_run(

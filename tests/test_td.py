@@ -430,3 +430,29 @@ def test_levels_outputs_from_each_side_on_a_certain_gammon_and_a_lost_race():
 
     eq, _ = evaluate_states(net, head, [race], 0)  # X's afterstate: certainly lost, single
     assert eq[0] == pytest.approx(-1.0)
+
+
+def test_exact_self_play_stops_at_the_bear_off_database_and_learns_its_value(monkeypatch):
+    game = games.make("backgammon")
+    cfg = TDConfig(hidden=[8], outputs="levels", exact=True, seed=1)
+    net, head = build_network(game, cfg)
+    td = TDLambda(net, head, cfg.lam)
+    seen = []
+    real_finish_at = td.finish_at
+    monkeypatch.setattr(td, "finish_at", lambda target, alpha: (seen.append(target), real_finish_at(target, alpha)))
+    ended = []  # games played to the end instead
+    monkeypatch.setattr(
+        td, "finish", lambda payoff, alpha: (ended.append(payoff), real_finish_at(head.target(payoff), alpha))
+    )
+    real_exact = game.exact_value
+    stops = []
+    monkeypatch.setattr(game, "exact_value", lambda s, p: stops.append((s, real_exact(s, p))) or stops[-1][1])
+    rng = random.Random(3)
+    for _ in range(3):
+        self_play_game(game, net, head, td, cfg, rng, cfg.alpha)
+    ends = [(s, v) for s, v in stops if v is not None]
+    assert len(ends) == len(seen) >= 1 and len(seen) + len(ended) == 3  # games reaching the database stop there
+    for (state, value), target in zip(ends, seen, strict=True):
+        assert all(not any(state.boards[p][7:26]) and state.boards[p][0] for p in (0, 1))
+        p0 = (value + 1) / 2  # player 0's chance: the target is [P(win), 0, 0, P(loss), 0, 0] from its view
+        assert target.tolist() == pytest.approx([p0, 0, 0, 1 - p0, 0, 0], abs=1e-6)

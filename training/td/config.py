@@ -39,6 +39,8 @@ class TDConfig:
     """exploring starts: open each self-play game with 0..random_start uniformly random plays, not learned from"""
     cut_traces: bool = True
     """on an exploratory play, back up the greedy play's value instead and restart the trace (Watkins-style)"""
+    exact: bool = False
+    """end each self-play game where the game knows its exact value (backgammon: the bear-off database) and learn it"""
     symmetry: bool = False
     """sum each trace gradient over the game's symmetric images of the afterstate (`game.symmetries`); lower α"""
     init_scale: float = 1.0

@@ -48,6 +48,10 @@ def self_play_game(
             break
         else:
             td.step(acts, i, mover, alpha, _images(game, state, mover, cfg))
+            exact = game.exact_value(state, 0) if cfg.exact else None
+            if exact is not None:  # the rest of the game is known: learn its value and stop here
+                td.finish_at(td.head.gammonless_target(exact), alpha)
+                return plays
     td.finish(state.returns()[0], alpha)
     return plays
 

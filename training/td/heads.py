@@ -36,6 +36,17 @@ class Head:
         ks = np.arange(1, self.m + 1)
         return np.concatenate([payoff >= ks - 1e-9, payoff <= -ks + 1e-9]).astype(np.float32)
 
+    def gammonless_target(self, equity: float) -> np.ndarray:
+        """The outputs of a position worth `equity` (= 2 P(win) − 1) that can end only in a single game; float32 [n]."""
+        p = (equity + 1.0) / 2.0
+        if self.kind == "win":
+            return np.array([p], dtype=np.float32)
+        if self.kind == "value":
+            return np.array([(equity / self.max_payoff + 1.0) / 2.0], dtype=np.float32)
+        out = np.zeros(self.n, dtype=np.float32)
+        out[0], out[self.m] = p, 1.0 - p
+        return out
+
     def equity(self, v: np.ndarray) -> np.ndarray:
         """Equity from the outputs' player's view: [N, n] -> [N]."""
         if self.kind == "win":

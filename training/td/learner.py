@@ -109,6 +109,10 @@ class TDLambda:
 
     def finish(self, payoff0: float, alpha: float) -> None:
         """The game ended: update towards the outcome (player 0's payoff) and reset."""
+        self.finish_at(self.head.target(payoff0), alpha)
+
+    def finish_at(self, target0: np.ndarray, alpha: float) -> None:
+        """The game's value is known from here (player 0's view of the outputs): update towards it and reset."""
         if self.u_prev is not None:
-            self.update(self.gamma * self.head.target(payoff0), alpha)
+            self.update(self.gamma * target0, alpha)
         self.reset()

@@ -21,9 +21,14 @@ class TDLambda:
     def __init__(self, net: TDNetwork, head: Head, lam: float, gamma: float = 1.0):
         self.net, self.head, self.lam, self.gamma = net, head, lam, gamma
         shapes = [p.shape for p in net.params()]
-        # one flat trace [n, P] matching net.flat, with per-parameter views [n, *shape] (traces)
+        # One flat trace [n, P] laid out as net.flat, except that the first layer's weights are stored
+        # transposed ([n, in, out]): its gradient touches only the rows of the non-zero inputs (Tesauro's
+        # units are mostly 0), each a contiguous run. `_traces` are views [n, *shape] in params() order.
         self.flat_traces = np.zeros((head.n, net.flat.size), dtype=np.float32)
-        self._traces = split_flat(self.flat_traces, shapes)
+        out0, in0 = shapes[0]
+        self._first = split_flat(self.flat_traces, [(in0, out0)])[0]  # [n, in, out]
+        self._w0 = out0 * in0  # the first layer's weights are flat[:_w0]
+        self._traces = [self._first.transpose(0, 2, 1), *split_flat(self.flat_traces, shapes)[1:]]
         self._outer = [np.zeros((head.n, *shape), dtype=np.float32) for shape in shapes[0::2]]  # scratch [n, out, in]
         self._scratch = np.zeros(net.flat.size, dtype=np.float32)  # [P]
         # The true traces are scale * flat_traces: decaying multiplies `scale` (no pass over the traces)
@@ -59,7 +64,10 @@ class TDLambda:
             np.multiply(self.flat_traces[0], float(step[0]), out=scratch)
         else:
             np.matmul(step.astype(np.float32), self.flat_traces, out=scratch)  # Σ_k α δ_k e_k in one pass
-        flat += scratch
+        w0 = self._w0
+        out0, in0 = self.net.W[0].shape
+        self.net.W[0] += scratch[:w0].reshape(in0, out0).T  # the first layer's trace is stored transposed
+        flat[w0:] += scratch[w0:]
         return delta
 
     def accumulate(
@@ -81,10 +89,13 @@ class TDLambda:
                 eW, eb = self._traces[2 * layer], self._traces[2 * layer + 1]
                 # output k of the player-0 view is the mover's output perm[k]; stored traces are / scale
                 dp = d[perm] * (sign / self.scale)
-                # dense: indexing the non-zero input columns (strided) measured 2x slower than this
-                outer = self._outer[layer]
-                np.multiply(dp[:, :, None], a[None, None, :], out=outer)  # ∇ of W for every output: δ ⊗ input
-                eW += outer
+                if layer == 0:  # rows of the non-zero inputs of the transposed trace: [n, nnz, out]
+                    nz = np.flatnonzero(a)
+                    self._first[:, nz, :] += a[nz][None, :, None] * dp[:, None, :]
+                else:
+                    outer = self._outer[layer]
+                    np.multiply(dp[:, :, None], a[None, None, :], out=outer)  # ∇ of W for every output: δ ⊗ input
+                    eW += outer
                 eb += dp
         else:
             self.materialise()

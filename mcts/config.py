@@ -6,6 +6,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 SELECTIONS = ("uct", "puct")
+ROOT_SELECTIONS = ("puct", "gumbel")
 FPU_MODES = ("inf", "absolute", "parent")
 CHANCE_MODES = ("stratified", "sample")
 
@@ -67,6 +68,24 @@ class MCTSConfig:
     node when all its outcomes are proven (their expectation). Proven children are scored by their exact
     value, and simulations stop at proven non-root nodes, backing up the exact value."""
 
+    root_selection: str = "puct"
+    """How the root chooses where each simulation goes (with selection='puct'). 'puct': like every node.
+    'gumbel': Gumbel-top-k with sequential halving (mcts/gumbel.py; Danihelka et al. 2022): no Dirichlet
+    noise, the played action and an improved-policy target come from the search (SearchResult.gumbel_action,
+    .improved_policy)."""
+
+    gumbel_k: int = 16
+    """'gumbel': how many root actions are considered (m; the top m of Gumbel noise + log prior)."""
+
+    gumbel_noise: bool = True
+    """'gumbel': sample the Gumbel noise (self-play); False: zero noise, the most promising m (play)."""
+
+    c_visit: float = 50.0
+    """'gumbel': σ(q̂) = (c_visit + max N) · c_scale · q̂ (mctx's defaults: 50 and 0.1)."""
+
+    c_scale: float = 0.1
+    """'gumbel': see c_visit."""
+
     leaves_per_round: int = 1
     """search_batch only: leaves selected per tree per evaluator call. 1 gives results equal to sequential
     search with the same seeds. More than 1 uses virtual loss to spread the leaves; a descent that reaches a
@@ -93,6 +112,13 @@ class MCTSConfig:
             raise ValueError(f"leaves_per_round must be >= 1, got {self.leaves_per_round}")
         if self.virtual_loss < 1:
             raise ValueError(f"virtual_loss must be >= 1, got {self.virtual_loss}")
+        if self.root_selection not in ROOT_SELECTIONS:
+            raise ValueError(f"root_selection must be one of {ROOT_SELECTIONS}, got {self.root_selection!r}")
+        if self.root_selection == "gumbel" and self.selection != "puct":
+            raise ValueError("root_selection='gumbel' needs selection='puct' (it reads the priors)")
+        if self.gumbel_k < 1 or self.c_visit < 0 or self.c_scale < 0:
+            raise ValueError(f"gumbel_k must be >= 1, c_visit and c_scale >= 0, got {self.gumbel_k}, "
+                             f"{self.c_visit}, {self.c_scale}")  # fmt: skip
         if self.c_base is not None and self.c_base <= 0:
             raise ValueError(f"c_base must be > 0 or None, got {self.c_base}")
 

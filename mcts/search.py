@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from games import CHANCE, State
+from mcts import gumbel
 from mcts.config import MCTSConfig
 from mcts.evaluators import Evaluator
 from mcts.tree import Node, Tree
@@ -147,6 +148,16 @@ class SearchResult:
     simulations: int  # simulations this search ran
     rng: random.Random = field(repr=False)  # the search's generator, for seeded action selection
     proven_best: int | None = None  # solver: a root action proven to achieve the root's proven value
+    gumbel_action: int | None = None  # root_selection='gumbel': the action the search chose
+    improved: list[float] | None = None  # root_selection='gumbel': [K] softmax(logit + σ(completed q))
+
+    def policy_target(self) -> np.ndarray:
+        """[A] float32 training target: the Gumbel improved policy, else the visit distribution."""
+        if self.improved is None:
+            return self.policy(1.0)
+        out = np.zeros(self.num_actions, dtype=np.float32)
+        out[self.actions] = self.improved
+        return out
 
     def visit_counts(self) -> np.ndarray:
         """[A] float32 root visits per action id (0 for illegal actions)."""
@@ -166,7 +177,11 @@ class SearchResult:
         return out
 
     def select_action(self, temperature: float = 0.0, rng: random.Random | None = None) -> int:
-        """An action by visits^(1/τ); τ = 0: a proven-best action, else the most visited (seeded tie-break)."""
+        """An action by visits^(1/τ); τ = 0: a proven-best action, else the most visited (seeded tie-break).
+
+        A Gumbel search's own choice wins at any τ (its noise is the exploration)."""
+        if self.gumbel_action is not None:
+            return self.gumbel_action
         rng = rng or self.rng
         top = max(self.visits)
         if temperature <= 0 and self.proven_best is not None:
@@ -205,6 +220,8 @@ class TreeSearch:
         self.solver = config.solver
         self.simulations = 0
         self.root_priors: list[float] | None = None
+        self.gumbel = config.root_selection == "gumbel"
+        self.root_raw_value: float | None = None  # the evaluator's value of the root (mover's view)
         self.shuffle_outcomes = config.chance == "stratified"
         if tree.root.player == CHANCE and tree.root.visits == 0 and self.shuffle_outcomes:
             self._shuffle_outcomes(tree.root)
@@ -223,13 +240,56 @@ class TreeSearch:
         root = self.tree.root
         priors = root.priors
         eps = self.config.dirichlet_epsilon
-        if root.player >= 0 and eps > 0:
+        if self.gumbel and root.player >= 0:
+            self._prepare_gumbel(root)
+            priors = root.priors
+        elif root.player >= 0 and eps > 0:
             alpha = self.config.dirichlet_alpha
             noise = [self.rng.gammavariate(alpha, 1.0) for _ in priors]  # type: ignore[union-attr]
             total = sum(noise) or 1.0
             priors = [(1 - eps) * p + eps * x / total for p, x in zip(priors, noise, strict=True)]  # type: ignore[arg-type]
         self.root_priors = priors
         self.tree.root_priors = priors
+
+    def _prepare_gumbel(self, root: Node) -> None:
+        """Draw the root's Gumbel noise, pick the m considered actions, and lay out sequential halving."""
+        k = len(root.priors)  # type: ignore[arg-type]
+        self._logits = gumbel.logits_of(root.priors)  # type: ignore[arg-type]
+        self._noise = gumbel.gumbel_noise(k, self.rng) if self.config.gumbel_noise else [0.0] * k
+        m = min(self.config.gumbel_k, k)
+        ranked = sorted(range(k), key=lambda i: -(self._noise[i] + self._logits[i]))
+        self._considered = ranked[:m]
+        self._base = [0 if c is None else c.visits for c in root.children]  # type: ignore[union-attr]
+        descents = self.config.num_simulations - (1 if root.visits == 0 else 0)  # a new root's evaluation is one
+        self._schedule = gumbel.considered_visits(m, max(descents, 1))
+        self._root_descents = 0
+
+    def _root_stats(self) -> tuple[list[int], list[float]]:
+        """(visits this search, q in the mover's view with v_mix completing the unvisited) per root action."""
+        root = self.tree.root
+        sgn = -1.0 if root.player == 1 else 1.0
+        children = root.children  # type: ignore[union-attr]
+        visits = [0 if c is None else c.visits - b for c, b in zip(children, self._base, strict=True)]  # type: ignore[union-attr]
+        q = [0.0 if c is None or c.visits == 0 else sgn * c.value_sum / c.visits for c in children]  # type: ignore[union-attr]
+        raw = self.root_raw_value if self.root_raw_value is not None else sgn * root.value()
+        return visits, gumbel.completed_q(raw, root.priors, q, visits)  # type: ignore[arg-type]
+
+    def _gumbel_scores(self) -> tuple[list[int], list[float]]:
+        """(visits, g + logit + σ(completed q)) per root action."""
+        visits, completed = self._root_stats()
+        sig = gumbel.sigma(completed, visits, self.config.c_visit, self.config.c_scale)
+        return visits, [g + lg + s for g, lg, s in zip(self._noise, self._logits, sig, strict=True)]
+
+    def _gumbel_pick(self) -> int:
+        """The root child of the next simulation: a considered action at the schedule's visit count, best score."""
+        visits, scores = self._gumbel_scores()
+        j = min(self._root_descents, len(self._schedule) - 1)
+        self._root_descents += 1
+        due = [i for i in self._considered if visits[i] == self._schedule[j]]
+        if not due:  # off the schedule (a reused tree, a pending leaf): the least visited considered action
+            least = min(visits[i] for i in self._considered)
+            due = [i for i in self._considered if visits[i] == least]
+        return max(due, key=lambda i: scores[i])
 
     def descend(self) -> tuple[Node, list[Node]] | None:
         """Select to a new decision node and return (leaf, path); None if the simulation already ended."""
@@ -242,7 +302,9 @@ class TreeSearch:
             if children is None:
                 return node, path
             player = node.player
-            if player >= 0:
+            if player >= 0 and node is root and self.gumbel:
+                i = self._gumbel_pick()
+            elif player >= 0:
                 i = select(node, self.root_priors if node is root else node.priors, -1.0 if player == 1 else 1.0)  # type: ignore[arg-type]
             else:
                 i = self.choose_outcome(node)
@@ -278,6 +340,7 @@ class TreeSearch:
         leaf.priors = p
         leaf.children = [None] * k
         if leaf is self.tree.root:
+            self.root_raw_value = value
             self._prepare_root()
         self.backup(path, value if leaf.player == 0 else -value)
 
@@ -311,7 +374,18 @@ class TreeSearch:
                 if c is not None and c.proven == root.proven
             ]
             proven_best = max(proven)[1] if proven else None
+        gumbel_action = improved = None
+        if self.gumbel and root.player >= 0 and root.children is not None:
+            visits_now, completed = self._root_stats()
+            sig = gumbel.sigma(completed, visits_now, self.config.c_visit, self.config.c_scale)
+            improved = gumbel.improved_policy(self._logits, sig)
+            top = max(visits_now[i] for i in self._considered)
+            survivors = [i for i in self._considered if visits_now[i] == top]
+            best = max(survivors, key=lambda i: self._noise[i] + self._logits[i] + sig[i])
+            gumbel_action = root.actions[best]  # type: ignore[index]
         return SearchResult(
+            gumbel_action=gumbel_action,
+            improved=improved,
             tree=self.tree,
             actions=list(root.actions),  # type: ignore[arg-type]
             visits=visits,

@@ -172,6 +172,80 @@ class TwoStepState(State):
         return f"moves {self.moves}"
 
 
+# A bandit: player 0 pulls one of len(WIN_PROBS) arms once; arm a wins (+1) with WIN_PROBS[a], else loses (-1).
+WIN_PROBS = (0.3, 0.5, 0.8, 0.6, 0.45, 0.2, 0.7, 0.55)  # the best arm is 2 (value 0.6), then 6 (0.4)
+
+
+class BanditGame(Game):
+    """One decision (an arm), then a chance node: win or lose."""
+
+    name = "bandit"
+    num_actions = len(WIN_PROBS)
+    observation_shape = (1,)
+    max_payoff = 1.0
+    has_chance = True
+    max_game_length = 1
+
+    def initial_state(self) -> BanditState:
+        """No arm pulled."""
+        return BanditState(self, -1, 0)
+
+
+class BanditState(State):
+    """arm -1: to choose; arm a >= 0 with result 0: the roll; result ±1: the end."""
+
+    def __init__(self, game: BanditGame, arm: int, result: int):
+        self.game, self.arm, self.result = game, arm, result
+
+    @property
+    def current_player(self) -> int:
+        """0 to choose, chance after, terminal with a result."""
+        return 0 if self.arm < 0 else CHANCE if self.result == 0 else TERMINAL
+
+    def legal_actions(self) -> list[int]:
+        """Every arm at the start."""
+        return list(range(len(WIN_PROBS))) if self.arm < 0 else []
+
+    def chance_outcomes(self) -> list[tuple[int, float]]:
+        """Win (1) or lose (0)."""
+        if self.current_player != CHANCE:
+            return []
+        return [(1, WIN_PROBS[self.arm]), (0, 1.0 - WIN_PROBS[self.arm])]
+
+    def apply(self, action: int) -> BanditState:
+        """Pull an arm, or roll its result."""
+        if self.current_player == CHANCE:
+            return BanditState(self.game, self.arm, 1 if action == 1 else -1)
+        if action not in self.legal_actions():
+            raise self.illegal(action)
+        return BanditState(self.game, action, 0)
+
+    def returns(self) -> tuple[float, float]:
+        """±1 at the end."""
+        return (float(self.result), -float(self.result))
+
+    def observation(self, player: int) -> np.ndarray:
+        """The arm pulled (-1 for none)."""
+        return np.array([self.arm], dtype=np.float32)
+
+    def key(self) -> tuple[int, int]:
+        """(arm, result)."""
+        return (self.arm, self.result)
+
+    def action_to_string(self, action: int) -> str:
+        """The arm's number."""
+        return str(action)
+
+    def parse_move(self, text: str) -> list[int]:
+        """An arm's number."""
+        if text.isdigit() and int(text) < len(WIN_PROBS):
+            return [int(text)]
+        raise NotationError(f"arms are 0..{len(WIN_PROBS) - 1}")
+
+    def __str__(self) -> str:
+        return f"arm {self.arm} result {self.result}"
+
+
 def alternating_depth_best(state: State) -> int:
     """The first move a negamax that flips sides at every depth would pick (the bug MCTS must not have)."""
 

@@ -183,6 +183,25 @@ def test_az_spec_errors(tmp_path):
         make_agent(f"az:{tmp_path / 'nope.pt'}", game)
     bare = make_agent(f"az:{out / 'best.pt'},sims=0", game, seed=1)
     assert bare.act(game.initial_state()) in range(9)
+    gumbel = make_agent(f"az:{out / 'best.pt'},sims=8,gumbel=1,k=3", game, seed=1)
+    assert gumbel.config.root_selection == "gumbel" and not gumbel.config.gumbel_noise
+    assert gumbel.act(game.initial_state()) in range(9)
+    with pytest.raises(AgentSpecError, match="k must be >= 1"):
+        make_agent(f"az:{out / 'best.pt'},gumbel=1,k=0", game)
+
+
+def test_gumbel_self_play_samples_improved_policies_and_the_agent_plays_it(tmp_path):
+    game = games.make("tictactoe")
+    sets = ["mcts.sims=12", "mcts.root_selection=gumbel", "mcts.gumbel_k=4", "selfplay.parallel_games=3",
+            "selfplay.augment=false"]  # fmt: skip
+    cfg = load_config(None, sets)
+    samples, stats = play_games(game, make_net(game, TINY_NET, seed=0), cfg, n_games=4, seed=3)
+    assert stats.games == 4 and len(samples) == stats.searched > 0
+    assert np.allclose(samples.policy.sum(1), 1.0) and not (samples.policy[~samples.legal] > 0).any()
+    # improved policies put mass on every legal move (completed q), visit shares only on the <= 4 considered
+    assert (samples.policy[samples.legal] > 0).all()
+    again, _ = play_games(game, make_net(game, TINY_NET, seed=0), cfg, n_games=4, seed=3)
+    assert np.array_equal(samples.policy, again.policy)  # seeded
 
 
 def test_resignation_and_playout_caps_are_counted():

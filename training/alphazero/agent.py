@@ -15,7 +15,7 @@ from training.alphazero.net import NetEvaluator, make_net
 from training.threads import torch_threads
 
 KIND = "alphazero"
-OPTIONS: dict[str, type] = {"sims": int, "c": float, "reuse": int}
+OPTIONS: dict[str, type] = {"sims": int, "c": float, "reuse": int, "gumbel": int, "k": int}
 
 
 def agent_spec(path: Path, sims: int) -> str:
@@ -36,14 +36,20 @@ class AZAgent(Agent):
 
     kind = "az"
 
-    def __init__(self, game: Game, net: Any, sims: int, c_puct: float, reuse: bool = True, seed: int | None = None):
+    def __init__(
+        self, game: Game, net: Any, sims: int, c_puct: float, reuse: bool = True, seed: int | None = None,
+        gumbel: bool = False, gumbel_k: int = 16,
+    ):  # fmt: skip
         torch_threads(1)  # one position at a time: more threads only add contention
         self.game = game
         self.sims = sims
         self.reuse = reuse
         self.rng = random.Random(seed)
         self.evaluator = NetEvaluator(net, "cpu", cache_size=100_000)
-        self.config = MCTSConfig(num_simulations=max(sims, 1), selection="puct", c_puct=c_puct) if sims else None
+        root = {"root_selection": "gumbel", "gumbel_k": gumbel_k, "gumbel_noise": False} if gumbel else {}
+        self.config = (
+            MCTSConfig(num_simulations=max(sims, 1), selection="puct", c_puct=c_puct, **root) if sims else None
+        )
         self.tree: Any = None
 
     @classmethod
@@ -53,14 +59,21 @@ class AZAgent(Agent):
 
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> AZAgent:
-        """`az:PATH,sims=N,c=C,reuse=0|1` (sims=0: the bare network's argmax; c defaults to the run's c_puct)."""
+        """`az:PATH,sims=N,c=C,reuse=0|1,gumbel=0|1,k=M` (sims=0: the bare network's argmax; c defaults to the run's
+        c_puct; gumbel: sequential halving over the top k=M prior moves at the root, no noise; default: the run's)."""
         opts = check_options("az", arg, options, OPTIONS, needs_arg=True)
         sims = opts.get("sims", 100)
         if sims < 0:
             raise AgentSpecError(f"agent 'az': sims must be >= 0, got {sims}")
         net, ckpt = load_network(arg, game)  # type: ignore[arg-type]
         c_puct = opts.get("c", ckpt["config"].get("mcts", {}).get("c_puct", 1.25))
-        return cls(game, net, sims, c_puct, reuse=bool(opts.get("reuse", 1)), seed=seed)
+        m = ckpt["config"].get("mcts", {})
+        gumbel = bool(opts.get("gumbel", m.get("root_selection", "puct") == "gumbel"))
+        k = opts.get("k", m.get("gumbel_k", 16))
+        if k < 1:
+            raise AgentSpecError(f"agent 'az': k must be >= 1, got {k}")
+        reuse = bool(opts.get("reuse", 1)) and not gumbel  # a Gumbel search lays out its visits from a fresh root
+        return cls(game, net, sims, c_puct, reuse=reuse, seed=seed, gumbel=gumbel, gumbel_k=k)
 
     def _search(self, state: State) -> Any:
         tree = self.tree.find(state, max_depth=8) if self.reuse and self.tree is not None else None

@@ -46,6 +46,11 @@ class SearchConfig:
     """playout-cap randomisation: simulations of a fast move (0: off, every move is a full search)"""
     full_search_prob: float = 1.0
     """playout-cap randomisation: probability that a move is a full search; only full searches become samples"""
+    root_selection: str = "puct"
+    """puct (AlphaZero: Dirichlet noise, visit-count targets) or gumbel (Gumbel-top-k + sequential halving at the
+    root: the search's own action, improved-policy targets; Danihelka et al. 2022; mcts/gumbel.py)"""
+    gumbel_k: int = 16
+    """gumbel: root actions considered (m)"""
 
 
 INFERENCE = ("auto", "local", "server")
@@ -174,6 +179,8 @@ class AlphaZeroConfig:
             (self.mcts.sims >= 1, "mcts.sims must be >= 1"),
             (0.0 <= self.mcts.full_search_prob <= 1.0, "mcts.full_search_prob must be in [0, 1]"),
             (self.mcts.fast_sims >= 0, "mcts.fast_sims must be >= 0"),
+            (self.mcts.root_selection in ("puct", "gumbel"), "mcts.root_selection must be puct or gumbel"),
+            (self.mcts.gumbel_k >= 1, "mcts.gumbel_k must be >= 1"),
             (self.selfplay.games >= 1, "selfplay.games must be >= 1"),
             (self.selfplay.workers >= 0, "selfplay.workers must be >= 0"),
             (self.selfplay.parallel_games >= 1, "selfplay.parallel_games must be >= 1"),

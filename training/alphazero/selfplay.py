@@ -154,13 +154,17 @@ class Slot:
 def search_config(cfg: AlphaZeroConfig, sims: int, noise: bool = True) -> MCTSConfig:
     """The PUCT config of self-play (or of play, with noise=False)."""
     m = cfg.mcts
+    gumbel = m.root_selection == "gumbel"
     return MCTSConfig(
         num_simulations=sims,
         selection="puct",
         c_puct=m.c_puct,
         dirichlet_alpha=m.dirichlet_alpha,
-        dirichlet_epsilon=m.dirichlet_epsilon if noise else 0.0,
+        dirichlet_epsilon=m.dirichlet_epsilon if noise and not gumbel else 0.0,
         leaves_per_round=m.leaves_per_round,
+        root_selection=m.root_selection,
+        gumbel_k=m.gumbel_k,
+        gumbel_noise=noise,
     )
 
 
@@ -287,10 +291,14 @@ def play_games(
             value = result.value  # mover's view
             if searched:
                 stats.searched += 1
-                visits = result.visit_counts()  # [A]
+                if result.improved is None:
+                    visits = result.visit_counts()  # [A]
+                    target = visits / visits.sum()
+                else:
+                    target = result.policy_target()  # [A]: Gumbel's improved policy
                 legal = np.zeros(game.num_actions, dtype=bool)  # [A]
                 legal[result.actions] = True
-                slot.history.append((slot.state.observation(player), visits / visits.sum(), legal, player, value))
+                slot.history.append((slot.state.observation(player), target, legal, player, value))
             if value < sp.resign_threshold:
                 if slot.may_resign:
                     loss = (-1.0, 1.0) if player == 0 else (1.0, -1.0)  # a single game's loss

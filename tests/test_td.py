@@ -301,6 +301,11 @@ def test_two_workers_average_their_weights_and_resume_exactly(tmp_path):
     assert played == 20 and turns > 0
     assert not np.array_equal(copies[0], copies[1])
     assert np.allclose(net.flat, (copies[0] + copies[1]) / 2, atol=1e-7)
+    sums = TDConfig(**{**cfg.__dict__, "sync_merge": "sum"})
+    with workers.worker_pool(TTT, sums) as pool:
+        net, _ = build_network(TTT, sums)
+        workers.parallel_round(pool, net, sums, 0, 40, workers.worker_setup(TTT, sums))
+    assert np.allclose(net.flat, start.flat + (copies[0] - start.flat) + (copies[1] - start.flat), atol=1e-6)
 
 
 def test_bad_checkpoints_are_clear_errors(tmp_path):

@@ -54,9 +54,12 @@ class TDConfig:
     eval_ply: int = 0
     """lookahead of the evaluated agent (0 or 1)"""
     workers: int = 1
-    """self-play processes (Ray tasks with backend=ray); > 1: each plays sync_games games on its own copy of the network, then the copies are averaged"""
+    """self-play processes (Ray tasks with backend=ray); > 1: each plays sync_games games on its own copy of the network, then the copies are merged (sync_merge)"""
     sync_games: int = 100
     """games each worker plays between two weight averages (workers > 1)"""
+    sync_merge: str = "mean"
+    """how the workers' copies combine: mean (their average: each game's update counts 1/workers) or sum
+    (the start plus every copy's change: each game's update counts in full, as in one learner)"""
     backend: str = "local"
     """where the workers' games run: local processes or ray (Ray tasks; the same weights either way)"""
     ray_address: str = ""
@@ -85,6 +88,8 @@ class TDConfig:
             raise ValueError(f"eval_ply must be 0 or 1, got {self.eval_ply}")
         if self.backend not in ("local", "ray"):
             raise ValueError(f"backend must be local or ray, got {self.backend!r}")
+        if self.sync_merge not in ("mean", "sum"):
+            raise ValueError(f"sync_merge must be mean or sum, got {self.sync_merge!r}")
         if self.workers < 1 or self.sync_games < 1:
             raise ValueError(f"workers and sync_games must be >= 1, got {self.workers} and {self.sync_games}")
 

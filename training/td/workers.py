@@ -2,7 +2,9 @@
 
 Each round, every worker copies the current weights, plays its share of the round's games with
 learning (its own traces and a seed fixed by the game count), and returns its weights; the new
-weights are their mean. Seeds depend only on (cfg.seed, games_done, worker), so a resumed run
+weights are their mean (`sync_merge = "mean"`), or the start plus the sum of the copies' changes
+("sum": each game's update counts in full, as it would for one learner, at the price of workers
+learning from weights up to a round old). Seeds depend only on (cfg.seed, games_done, worker), so a resumed run
 replays exactly whatever the generator state.
 """
 
@@ -78,5 +80,9 @@ def parallel_round(
             start += n
     flat = pool.put(net.flat)
     results = [r for _, r in pool.map(worker_games, jobs, shared=(flat, setup), ordered=True)]
-    net.flat[...] = np.mean([flat for flat, _ in results], axis=0)
+    copies = np.stack([flat for flat, _ in results])  # [workers, P]
+    if cfg.sync_merge == "sum":
+        net.flat += (copies - net.flat).sum(axis=0)  # every copy's change, in full
+    else:
+        net.flat[...] = copies.mean(axis=0)
     return total, sum(t for _, t in results)

@@ -1,6 +1,7 @@
 """TD(λ) self-play throughput on one core, and where the time goes (engine vs network vs update).
 
     .venv/bin/python benchmarks/td_speed.py --game backgammon --games 200 [--checkpoint runs/bg-td/latest.pt]
+    .venv/bin/python benchmarks/td_speed.py --game backgammon,features=hand --hidden 128 --outputs levels
 
 Plays greedy self-play games with learning (training/td/game.py's own loop, instrumented), and prints
 turns per CPU second (process time, so a busy shared machine does not distort it) with the share of time in afterstate enumeration, observation encoding, the batched
@@ -15,26 +16,27 @@ import time
 
 import numpy as np
 
-import games
 from games.base import sample_outcome
+from games.spec import make_game
 from training import td
 
 
 def main() -> None:
     """Run the instrumented loop and print one line per measurement."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--game", default="backgammon")
+    ap.add_argument("--game", default="backgammon", help="a game spec, e.g. backgammon,features=hand")
     ap.add_argument("--games", type=int, default=200)
     ap.add_argument("--checkpoint", default=None, help="start from this td checkpoint's network")
     ap.add_argument("--hidden", type=int, default=80)
+    ap.add_argument("--outputs", default="win", help="value head of a fresh network: win, value or levels")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     td.single_threaded()
-    game = games.make(args.game)
+    game = make_game(args.game)
     if args.checkpoint:
         net, head, cfg, _ = td.load_checkpoint(args.checkpoint, game)
     else:
-        cfg = td.TDConfig(hidden=[args.hidden], seed=args.seed)
+        cfg = td.TDConfig(hidden=[args.hidden], outputs=args.outputs, seed=args.seed)
         net, head = td.build_network(game, cfg)
     learner = td.TDLambda(net, head, cfg.lam, cfg.gamma)
     rng = random.Random(args.seed)
@@ -53,7 +55,7 @@ def main() -> None:
             t0 = time.process_time()
             ts = td.afterstates(state)
             t1 = time.process_time()
-            X = td.encode([t.afterstate for t in ts], mover)
+            X = td.encode([t.afterstate for t in ts], mover, net.encoder)
             t2 = time.process_time()
             if len(sample) < 3000:
                 sample.append(([t.afterstate for t in ts], mover))
@@ -103,7 +105,7 @@ def main() -> None:
         np.stack([s.observation(mover).ravel() for s in states])
     t1 = time.process_time()
     for states, mover in sample:
-        td.encode(states, mover)
+        td.encode(states, mover, net.encoder)
     t2 = time.process_time()
     print(
         f"  encode per turn: stacked observation() {1e6 * (t1 - t0) / len(sample):.1f} us,"

@@ -77,6 +77,7 @@ def _mask(points: range) -> np.uint64:
 
 
 _POINTS, _HOME_BOARD, _OTHER_HOME = _mask(range(1, 25)), _mask(range(1, 7)), _mask(range(19, 25))
+_SOURCES, _OCCUPIED = _mask(range(0, 25)), _mask(range(1, 26))  # attackers: my points 0 (their bar)-24
 _ONE = np.uint64(1)
 
 
@@ -90,17 +91,20 @@ def _hits(attackers: np.ndarray, blots: np.ndarray, is_open: np.ndarray) -> np.n
 
 
 def _masks(me: np.ndarray, them: np.ndarray) -> tuple[np.ndarray, ...]:
-    """(made, blot, attackers) bit masks [N] of `me` against `them`, all in me's frame (attackers: their checkers)."""
-    made, blot = _bits(np.stack([me >= 2, me == 1])) & _POINTS  # [2, N]
-    att = them[:, ::-1] > 0  # index k = my point k (0: their bar); index 25 is their borne-off checkers
-    attackers = _bits(att[:, :25])
-    attackers = np.where(them[:, 25] > 0, _ONE, attackers)  # on the bar: only the entering checker's shots count
-    return made, blot, attackers
+    """Bit masks [N] of `me` against `them`, all in me's frame: (made, blot, attackers, their made points, occupied).
+
+    Their point j is my point 25 - j and their bar my point 0 (so `them[:, ::-1]` is in my frame); with a
+    checker of theirs on the bar only the entering checker attacks. Occupied covers my points 1-24 and the bar.
+    """
+    rev = them[:, ::-1]
+    made, blot, att, their_made, occupied = _bits(np.stack([me >= 2, me == 1, rev > 0, rev >= 2, me > 0]))
+    attackers = np.where(them[:, 25] > 0, _ONE, att & _SOURCES)
+    return made & _POINTS, blot & _POINTS, attackers, their_made & _POINTS, occupied & _OCCUPIED
 
 
 def shots(me: np.ndarray, them: np.ndarray) -> np.ndarray:
     """The fraction of 36 rolls on which `them` can hit a blot of `me`: [N] (boards [N, 26], own frames)."""
-    made, blot, attackers = _masks(me, them)
+    made, blot, attackers, _, _ = _masks(me, them)
     return _hits(attackers, blot, ~made)
 
 
@@ -130,35 +134,39 @@ _COUNTS[19:26, 1] = 1 / 15.0
 _COUNTS[1:7, 2] = 1 / 15.0
 
 
-def _sides(me: np.ndarray, them: np.ndarray) -> np.ndarray:
-    """The nine per-side units of `me` against `them`: [N, 9] (boards [N, 26] uint8, own frames)."""
+def _sides(me: np.ndarray, them: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(the nine per-side units [N, 9], the rearmost checker's point [N]) of `me` against `them` (boards [N, 26])."""
     n = len(me)
     out = np.empty((n, len(SIDE_NAMES)), dtype=np.float32)
     out[:, 0:3] = me.astype(np.float32) @ _COUNTS
-    made, blot, attackers = _masks(me, them)
+    made, blot, attackers, their_made, occupied = _masks(me, them)
     out[:, 3] = np.bitwise_count(made & _HOME_BOARD) / 6.0
     out[:, 4] = _longest_run(made) / 6.0
     out[:, 5] = np.bitwise_count(made & _OTHER_HOME) / 2.0
     out[:, 6] = np.bitwise_count(blot) / 5.0
     out[:, 7] = _hits(attackers, blot, ~made)
     # blockade: their made points on my points r-6 .. r-1 in front of my rearmost checker r (bar = 25)
-    their_made = _bits((them[:, ::-1] >= 2)[:, :25]) & _POINTS  # their point j is my point 25 - j
-    rear = rearmost(me).astype(np.uint64)
-    low = np.maximum(rear.astype(np.int64) - 6, 0).astype(np.uint64)
-    window = ((_ONE << rear) - _ONE) & ~((_ONE << low) - _ONE)
+    rear = _highest_bit(occupied)
+    rear_bits = rear.astype(np.uint64)
+    low = np.maximum(rear - 6, 0).astype(np.uint64)
+    window = ((_ONE << rear_bits) - _ONE) & ~((_ONE << low) - _ONE)
     out[:, 8] = np.bitwise_count(their_made & window) / 6.0
-    return out
+    return out, rear
 
 
 def contact(own: np.ndarray, opp: np.ndarray) -> np.ndarray:
     """1.0 where some checker still has an opposing checker ahead of it, 0.0 in a pure race: [N]."""
+    return _contact(rearmost(own), rearmost(opp))
+
+
+def _contact(rear_own: np.ndarray, rear_opp: np.ndarray) -> np.ndarray:
     # my rearmost at my point r, theirs at their point s = my point 25 - s: contact while r > 25 - s
-    return (rearmost(own) + rearmost(opp) > 25).astype(np.float32)
+    return (rear_own + rear_opp > 25).astype(np.float32)
 
 
 def hand_features(boards: np.ndarray) -> np.ndarray:
     """The 19 hand features of boards [N, 2, 26] (side 0 the viewer): float32 [N, 19]."""
     n = len(boards)
     own, opp = boards[:, 0, :], boards[:, 1, :]
-    both = _sides(np.concatenate([own, opp]), np.concatenate([opp, own]))  # [2N, 9]: own sides, then opp sides
-    return np.concatenate([both[:n], both[n:], contact(own, opp)[:, None]], axis=1)
+    both, rear = _sides(np.concatenate([own, opp]), np.concatenate([opp, own]))  # [2N, 9]: own sides, then opp
+    return np.concatenate([both[:n], both[n:], _contact(rear[:n], rear[n:])[:, None]], axis=1)

@@ -204,6 +204,21 @@ def test_gumbel_self_play_samples_improved_policies_and_the_agent_plays_it(tmp_p
     assert np.array_equal(samples.policy, again.policy)  # seeded
 
 
+def test_opening_starts_begin_self_play_games_from_the_ballots():
+    game = games.make("checkers")
+    sets = ["mcts.sims=2", "selfplay.parallel_games=4", "selfplay.augment=false", "selfplay.max_decisions=6",
+            "selfplay.opening_starts=1.0"]  # fmt: skip
+    samples, stats = play_games(game, make_net(game, TINY_NET, seed=0), load_config(None, sets), n_games=4, seed=2)
+    start = game.initial_state()
+    book = {games.apply_all(start, list(line)).key() for line in game.opening_book()}
+    assert stats.games == 4 and len(book) > 100
+    first = start.observation(start.current_player)
+    assert not any(np.array_equal(o, first) for o in samples.obs)  # no game began at the initial position
+    # and with the default (0) every game does
+    plain, _ = play_games(game, make_net(game, TINY_NET, seed=0), load_config(None, sets[:-1]), n_games=4, seed=2)
+    assert sum(np.array_equal(o, first) for o in plain.obs) == 4
+
+
 def test_resignation_and_playout_caps_are_counted():
     game = games.make("tictactoe")
     sets = ["mcts.sims=16", "mcts.fast_sims=2", "mcts.full_search_prob=0.5", "selfplay.parallel_games=10",

@@ -78,6 +78,9 @@ class SelfPlayConfig:
     """value target = (1 - mix) * game outcome + mix * root search value"""
     augment: bool = True
     """add every sample under the game's symmetries (when it has any)"""
+    opening_starts: float = 0.0
+    """fraction of self-play games that start from a random opening of the game's book (checkers: the 3-move
+    ballots), the book's moves played without search or samples; 0: every game from the initial position"""
     cache_size: int = 200_000
     """network evaluations cached by position key within one iteration (0: no cache)"""
     inference: str = "auto"
@@ -191,6 +194,7 @@ class AlphaZeroConfig:
             (self.selfplay.max_batch >= 1, "selfplay.max_batch must be >= 1"),
             (self.selfplay.max_wait_ms >= 0, "selfplay.max_wait_ms must be >= 0"),
             (0.0 <= self.selfplay.value_target_mix <= 1.0, "selfplay.value_target_mix must be in [0, 1]"),
+            (0.0 <= self.selfplay.opening_starts <= 1.0, "selfplay.opening_starts must be in [0, 1]"),
             (
                 0.0 <= self.selfplay.resign_disabled_fraction <= 1.0,
                 "selfplay.resign_disabled_fraction must be in [0, 1]",

@@ -204,9 +204,15 @@ def play_games(
     started = 0
     t_start = time.perf_counter()
 
+    book = game.opening_book() if sp.opening_starts > 0 else []
+
     def new_slot() -> Slot:
         rng = random.Random(master.getrandbits(63))
-        return Slot(game.initial_state(), rng, may_resign=rng.random() >= sp.resign_disabled_fraction)
+        slot = Slot(game.initial_state(), rng, may_resign=rng.random() >= sp.resign_disabled_fraction)
+        if book and rng.random() < sp.opening_starts:  # a ballot opening: its moves are played, not learned
+            for action in rng.choice(book):
+                slot.state = slot.state.apply(action)
+        return slot
 
     def finish(slot: Slot, returns: tuple[float, float], how: str) -> None:
         stats.games += 1

@@ -65,3 +65,14 @@ def test_plot_of_a_bad_metrics_file_is_one_line(tmp_path, capsys, text):
     (tmp_path / "metrics.jsonl").write_text(text)
     assert main(["plot", str(tmp_path)]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_backgammon_td_runs_get_a_ppg_panel_and_no_match_counts_as_losses(tmp_path):
+    rows = [
+        {"games": g, "pubeval_win": w, "pubeval_loss": 1 - w, "pubeval_score": w, "pubeval_ppg": p,
+         "pubeval_losses_p0": 40, "pubeval_losses_p1": 41, "score": w}
+        for g, w, p in ((0, 0.02, -2.2), (25000, 0.57, 0.21))
+    ]  # fmt: skip
+    x, panels = choose_keys(read_metrics(write(tmp_path, rows)), None, None)
+    assert x == "games"
+    assert dict(panels) == {"score": ["pubeval_score", "score"], "points per game": ["pubeval_ppg"]}

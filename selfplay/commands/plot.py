@@ -85,11 +85,20 @@ def choose_keys(
         chosen = [k for k in ys if any(fnmatch.fnmatchcase(k, p) for p in pats)]
         if label == "score":
             chosen = [k for k in chosen if all(0.0 <= r[k] <= 1.0 for r in rows if k in r)]
+        if label == "loss":  # training losses, not match results (an opponent's W/D/L `_loss`, `_losses_p0`)
+            chosen = [k for k in chosen if not _match_count(k, ys)]
         if chosen:
             panels.append((label, chosen))
     if not panels:
         raise ValueError(f"no score, Elo or loss keys in the rows; give --y (keys: {', '.join(ys)})")
     return x, panels
+
+
+def _match_count(key: str, keys: list[str]) -> bool:
+    """Whether `key` is a match result (FOO_loss beside FOO_win, FOO_losses_p0/p1), not a training loss."""
+    if key.endswith(("_losses_p0", "_losses_p1")):
+        return True
+    return key.endswith("_loss") and key.removesuffix("_loss") + "_win" in keys
 
 
 def plot_run(

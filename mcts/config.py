@@ -86,6 +86,11 @@ class MCTSConfig:
     c_scale: float = 0.1
     """'gumbel': see c_visit."""
 
+    forced_playouts: float = 0.0
+    """KataGo's forced playouts (k; 0 turns them off): with selection='puct' and the PUCT root, a root child with
+    fewer than sqrt(k · P · N_root) visits is visited next; the policy target then prunes them back
+    (SearchResult.policy_target). KataGo uses k = 2 in self-play."""
+
     leaves_per_round: int = 1
     """search_batch only: leaves selected per tree per evaluator call. 1 gives results equal to sequential
     search with the same seeds. More than 1 uses virtual loss to spread the leaves; a descent that reaches a
@@ -112,6 +117,8 @@ class MCTSConfig:
             raise ValueError(f"leaves_per_round must be >= 1, got {self.leaves_per_round}")
         if self.virtual_loss < 1:
             raise ValueError(f"virtual_loss must be >= 1, got {self.virtual_loss}")
+        if self.forced_playouts < 0:
+            raise ValueError(f"forced_playouts must be >= 0, got {self.forced_playouts}")
         if self.root_selection not in ROOT_SELECTIONS:
             raise ValueError(f"root_selection must be one of {ROOT_SELECTIONS}, got {self.root_selection!r}")
         if self.root_selection == "gumbel" and self.selection != "puct":

@@ -150,13 +150,17 @@ class SearchResult:
     proven_best: int | None = None  # solver: a root action proven to achieve the root's proven value
     gumbel_action: int | None = None  # root_selection='gumbel': the action the search chose
     improved: list[float] | None = None  # root_selection='gumbel': [K] softmax(logit + σ(completed q))
+    pruned: list[float] | None = None  # forced_playouts > 0: [K] visits with the forced ones pruned back
 
     def policy_target(self) -> np.ndarray:
-        """[A] float32 training target: the Gumbel improved policy, else the visit distribution."""
-        if self.improved is None:
+        """[A] float32 training target: the Gumbel improved policy, the pruned visits with forced playouts,
+        else the visit distribution."""
+        weights = self.improved if self.improved is not None else self.pruned
+        if weights is None:
             return self.policy(1.0)
+        w = np.asarray(weights, dtype=np.float64)
         out = np.zeros(self.num_actions, dtype=np.float32)
-        out[self.actions] = self.improved
+        out[self.actions] = w / w.sum()
         return out
 
     def visit_counts(self) -> np.ndarray:
@@ -221,6 +225,7 @@ class TreeSearch:
         self.simulations = 0
         self.root_priors: list[float] | None = None
         self.gumbel = config.root_selection == "gumbel"
+        self.forced = config.forced_playouts > 0 and config.selection == "puct" and not self.gumbel
         self.root_raw_value: float | None = None  # the evaluator's value of the root (mover's view)
         self.shuffle_outcomes = config.chance == "stratified"
         if tree.root.player == CHANCE and tree.root.visits == 0 and self.shuffle_outcomes:
@@ -291,6 +296,19 @@ class TreeSearch:
             due = [i for i in self._considered if visits[i] == least]
         return max(due, key=lambda i: scores[i])
 
+    def _forced_child(self) -> int | None:
+        """The root child most short of its forced playouts sqrt(k · P · N), or None if none is short."""
+        root = self.tree.root
+        children = root.children  # type: ignore[union-attr]
+        total = sum(0 if c is None else c.visits for c in children)  # type: ignore[union-attr]
+        k = self.config.forced_playouts
+        best, best_gap = None, 0.0
+        for i, (c, p) in enumerate(zip(children, self.root_priors, strict=True)):  # type: ignore[arg-type]
+            gap = math.sqrt(k * p * total) - (0 if c is None else c.visits)
+            if gap > best_gap and (c is None or c.proven is None):
+                best, best_gap = i, gap
+        return best
+
     def descend(self) -> tuple[Node, list[Node]] | None:
         """Select to a new decision node and return (leaf, path); None if the simulation already ended."""
         root = self.tree.root
@@ -304,6 +322,8 @@ class TreeSearch:
             player = node.player
             if player >= 0 and node is root and self.gumbel:
                 i = self._gumbel_pick()
+            elif player >= 0 and node is root and self.forced and (forced := self._forced_child()) is not None:
+                i = forced
             elif player >= 0:
                 i = select(node, self.root_priors if node is root else node.priors, -1.0 if player == 1 else 1.0)  # type: ignore[arg-type]
             else:
@@ -383,7 +403,12 @@ class TreeSearch:
             survivors = [i for i in self._considered if visits_now[i] == top]
             best = max(survivors, key=lambda i: self._noise[i] + self._logits[i] + sig[i])
             gumbel_action = root.actions[best]  # type: ignore[index]
+        pruned = None
+        if self.forced and root.player >= 0 and root.children is not None:
+            q_now = [0.0 if c is None or c.visits == 0 else sgn * c.value() for c in root.children]
+            pruned = prune_forced(visits, q_now, self.root_priors, self.config.c_puct, self.config.forced_playouts)  # type: ignore[arg-type]
         return SearchResult(
+            pruned=pruned,
             gumbel_action=gumbel_action,
             improved=improved,
             tree=self.tree,
@@ -397,6 +422,34 @@ class TreeSearch:
             rng=self.rng,
             proven_best=proven_best,
         )
+
+
+def prune_forced(
+    visits: Sequence[int], q: Sequence[float], priors: Sequence[float], c_puct: float, k: float
+) -> list[float]:
+    """KataGo's policy target pruning: each child but the most visited loses up to its sqrt(k · P · N) forced
+    playouts, as long as its PUCT score stays below the best child's; children left with one visit or less go.
+
+    PUCT(c, n) = Q(c) + c_puct · P(c) · sqrt(N) / (1 + n), N the root children's total visits (real-valued n).
+    """
+    total = sum(visits)
+    if total == 0:
+        return [float(v) for v in visits]
+    root_n = math.sqrt(total)
+    best = max(range(len(visits)), key=lambda i: visits[i])
+    best_score = q[best] + c_puct * priors[best] * root_n / (1 + visits[best])
+    out = []
+    for i, (n, qi, p) in enumerate(zip(visits, q, priors, strict=True)):
+        if i == best or n == 0:
+            out.append(float(n))
+            continue
+        floor = n - math.sqrt(k * p * total)
+        gap = best_score - qi
+        # the fewest visits that keep PUCT(c) < PUCT(c*): c_puct · p · sqrt(N) / (1 + n') < gap
+        keep = c_puct * p * root_n / gap - 1.0 if gap > 0 else float(n)
+        kept = min(float(n), max(floor, keep))
+        out.append(0.0 if kept <= 1.0 else kept)
+    return out
 
 
 def _try_prove(node: Node) -> bool:

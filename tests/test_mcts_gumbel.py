@@ -86,3 +86,37 @@ def test_batched_gumbel_searches_equal_sequential_ones():
         alone = search(BANDIT.initial_state(), UniformEvaluator(), config, seed=seed)
         assert (got.visits, got.gumbel_action) == (alone.visits, alone.gumbel_action)
         assert got.improved == pytest.approx(alone.improved)
+
+
+def test_policy_target_pruning_by_hand():
+    from mcts.search import prune_forced
+
+    # N = 100 root visits, c_puct = 1.25, k = 2; the best child (60 visits) scores
+    # 0.2 + 1.25 * 0.5 * 10 / 61 = 0.30246.
+    # child 1 (P 0.3, Q 0.1, 25 visits): forced sqrt(60) = 7.746 -> floor 17.254; staying below the best needs
+    #   0.1 + 3.75 / (1 + n) < 0.30246 -> n > 17.522: it keeps 17.522
+    # child 2 (P 0.2, Q -0.3, 15 visits): forced sqrt(40) = 6.325 -> floor 8.675 binds (PUCT needs only n > 3.15)
+    pruned = prune_forced([60, 25, 15], [0.2, 0.1, -0.3], [0.5, 0.3, 0.2], 1.25, 2.0)
+    best = 0.2 + 1.25 * 0.5 * 10 / 61
+    assert pruned[0] == 60
+    assert pruned[1] == pytest.approx(3.75 / (best - 0.1) - 1)
+    assert pruned[2] == pytest.approx(15 - math.sqrt(40))
+    # a child whose visits were all forced (2 <= sqrt(2 * 0.05 * 100)) and that PUCT never wanted is pruned away
+    assert prune_forced([90, 2, 8], [0.5, -0.5, 0.1], [0.6, 0.05, 0.35], 1.25, 2.0)[1] == 0.0
+
+
+def test_forced_playouts_visit_every_arm_enough_and_the_target_prunes_them():
+    config = MCTSConfig(num_simulations=200, selection="puct", forced_playouts=2.0)
+    result = search(BANDIT.initial_state(), UniformEvaluator(), config, seed=0)
+    total = sum(result.visits)
+    for v in result.visits:  # sqrt(2 * 1/8 * N) forced visits each, up to the last round's shortfall
+        assert v >= math.sqrt(2 * 0.125 * total) - 1
+    target = result.policy_target()
+    assert target.sum() == pytest.approx(1.0)
+    shares = np.asarray(result.visits) / total
+    best = int(np.argmax(WIN_PROBS))
+    assert target[best] > shares[best]  # pruning moves mass to the best arm
+    plain = search(
+        BANDIT.initial_state(), UniformEvaluator(), MCTSConfig(num_simulations=200, selection="puct"), seed=0
+    )
+    assert plain.pruned is None and np.allclose(plain.policy_target(), plain.policy(1.0))

@@ -51,6 +51,8 @@ class SearchConfig:
     root: the search's own action, improved-policy targets; Danihelka et al. 2022; mcts/gumbel.py)"""
     gumbel_k: int = 16
     """gumbel: root actions considered (m)"""
+    forced_playouts: float = 0.0
+    """KataGo's forced playouts at the self-play root (k, e.g. 2; 0: off), with policy target pruning"""
 
 
 INFERENCE = ("auto", "local", "server")
@@ -184,6 +186,7 @@ class AlphaZeroConfig:
             (self.mcts.fast_sims >= 0, "mcts.fast_sims must be >= 0"),
             (self.mcts.root_selection in ("puct", "gumbel"), "mcts.root_selection must be puct or gumbel"),
             (self.mcts.gumbel_k >= 1, "mcts.gumbel_k must be >= 1"),
+            (self.mcts.forced_playouts >= 0, "mcts.forced_playouts must be >= 0"),
             (self.selfplay.games >= 1, "selfplay.games must be >= 1"),
             (self.selfplay.workers >= 0, "selfplay.workers must be >= 0"),
             (self.selfplay.parallel_games >= 1, "selfplay.parallel_games must be >= 1"),

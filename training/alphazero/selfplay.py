@@ -165,6 +165,7 @@ def search_config(cfg: AlphaZeroConfig, sims: int, noise: bool = True) -> MCTSCo
         root_selection=m.root_selection,
         gumbel_k=m.gumbel_k,
         gumbel_noise=noise,
+        forced_playouts=m.forced_playouts if noise else 0.0,
     )
 
 
@@ -297,11 +298,11 @@ def play_games(
             value = result.value  # mover's view
             if searched:
                 stats.searched += 1
-                if result.improved is None:
+                if result.improved is None and result.pruned is None:
                     visits = result.visit_counts()  # [A]
                     target = visits / visits.sum()
                 else:
-                    target = result.policy_target()  # [A]: Gumbel's improved policy
+                    target = result.policy_target()  # [A]: Gumbel's improved policy, or the pruned visits
                 legal = np.zeros(game.num_actions, dtype=bool)  # [A]
                 legal[result.actions] = True
                 slot.history.append((slot.state.observation(player), target, legal, player, value))

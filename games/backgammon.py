@@ -307,6 +307,13 @@ class Backgammon(Game):
             return np.concatenate([out, hand_features(boards)], axis=1)
         return out
 
+    def position_class(self, state: State) -> int:
+        """0 while the two armies can still meet (contact), 1 in a pure race (no checker has an opposing one ahead)."""
+        a, b = state.boards
+        rear_a = next((i for i in range(25, 0, -1) if a[i]), 0)
+        rear_b = next((i for i in range(25, 0, -1) if b[i]), 0)
+        return 0 if rear_a + rear_b > 25 else 1
+
     def exact_value(self, state: State, player: int) -> float | None:
         """`player`'s exact cubeless expected payoff from the one-sided bear-off database (games/backgammon_bearoff.py),
         at a roll still to come when both sides are home and have borne off a checker (so no gammon is left)."""

@@ -147,6 +147,11 @@ class Game(ABC):
             actions.extend(turn)
         return [(start, actions, tags)]
 
+    def position_class(self, state: State) -> int:
+        """Which family of positions `state` belongs to, for learners that keep one evaluator per family
+        (gnubg's contact and race networks); 0 for every position (the default)."""
+        return 0
+
     def exact_value(self, state: State, player: int) -> float | None:
         """`player`'s exact expected payoff at `state` where the game knows it without search
         (an endgame database), for the player on roll playing next; None where it does not (the default)."""

@@ -461,3 +461,51 @@ def test_exact_self_play_stops_at_the_bear_off_database_and_learns_its_value(mon
         assert all(not any(state.boards[p][7:26]) and state.boards[p][0] for p in (0, 1))
         p0 = (value + 1) / 2  # player 0's chance: the target is [P(win), 0, 0, P(loss), 0, 0] from its view
         assert target.tolist() == pytest.approx([p0, 0, 0, 1 - p0, 0, 0], abs=1e-6)
+
+
+def test_a_race_network_scores_the_races_and_learns_from_them(tmp_path):
+    from training.td import evaluate_states
+
+    game = games.make("backgammon")
+    cfg = TDConfig(hidden=[6], outputs="levels", race_net=True, seed=2)
+    net, head = build_network(game, cfg)
+    assert net.race is not None and not np.array_equal(net.flat, net.race.flat)
+    #  a race (X's rearmost on its 9-point, O's on its 10) and the start (contact)
+    race, start = game.from_points({3: 2, 4: 2, 9: 1}, {10: 2, 6: 3}), game.initial_state()
+    assert [game.position_class(s) for s in (race, start)] == [1, 0]
+    eq, _ = evaluate_states(net, head, [race, start], 0)
+    x = game.observations([race, start], 0)
+    assert eq[0] == pytest.approx(head.equity(net.race.forward_np(x[:1])[-1])[0], abs=1e-6)
+    assert eq[1] == pytest.approx(head.equity(net.forward_np(x[1:])[-1])[0], abs=1e-6)
+    # self-play: games that reach a race teach the race network; the contact network learns as well
+    td = TDLambda(net, head, cfg.lam)
+    before, before_race = net.flat.copy(), net.race.flat.copy()
+    rng = random.Random(0)
+    for _ in range(3):
+        self_play_game(game, net, head, td, cfg, rng, cfg.alpha)
+    assert not np.array_equal(net.flat, before) and not np.array_equal(net.race.flat, before_race)
+    # checkpoints keep it; a run without one that resumes with race_net = true starts it as a copy
+    path = save_checkpoint(tmp_path / "race.pt", game, net, cfg, 3, 100)
+    loaded = load_checkpoint(path, game)[0]
+    assert np.array_equal(loaded.race.flat, net.race.flat) and np.array_equal(loaded.flat, net.flat)
+    plain_cfg = TDConfig(hidden=[6], outputs="levels", seed=2)
+    plain, _ = build_network(game, plain_cfg)
+    plain_path = save_checkpoint(tmp_path / "plain.pt", game, plain, plain_cfg, 0, 0)
+    warm = restore_run(plain_path, game, cfg)[0]
+    assert np.array_equal(warm.race.flat, plain.flat)
+    with pytest.raises(checkpoints.CheckpointError, match="has a race network"):
+        restore_run(path, game, plain_cfg)
+    with pytest.raises(ValueError, match="race_net plays greedily"):
+        TDConfig(race_net=True, epsilon=0.1).check()
+
+
+def test_workers_merge_the_race_network_too():
+    from training.td import workers
+
+    game = games.make("backgammon")
+    cfg = TDConfig(hidden=[4], outputs="levels", race_net=True, workers=2, sync_games=1, seed=5)
+    net, _ = build_network(game, cfg)
+    before = net.race.flat.copy()
+    with workers.worker_pool(game, cfg) as pool:
+        played, _ = workers.parallel_round(pool, net, cfg, 0, 2, workers.worker_setup(game, cfg))
+    assert played == 2 and not np.array_equal(net.race.flat, before)

@@ -16,7 +16,7 @@ from training import checkpoints
 from training.td.config import TDConfig
 from training.td.heads import Head
 from training.td.learner import TDLambda
-from training.td.network import TDNetwork, input_size
+from training.td.network import TDNetwork, copy_as_race, input_size
 
 KIND = "td"
 ENCODING = 1  # bump when the network input changes meaning
@@ -49,6 +49,10 @@ def save_checkpoint(
         if td is not None:
             td.materialise()
             extra["traces"] = [torch.from_numpy(e.copy()) for e in td.traces]
+            if td.race is not None:
+                extra["race_traces"] = [torch.from_numpy(e.copy()) for e in td.race.traces]
+    if net.race is not None:
+        extra["race_model"] = {k: v.detach().clone() for k, v in net.race.state_dict().items()}
     model = {k: v.detach().clone() for k, v in net.state_dict().items()}
     return checkpoints.save(
         path, kind=KIND, game=game.name, model=model, config=asdict(cfg), step=games_done,
@@ -77,6 +81,15 @@ def load_checkpoint(path: str | Path, game: Game) -> tuple[TDNetwork, Head, TDCo
         first = str(e).strip().splitlines()[0]
         raise checkpoints.CheckpointError(f"{path}: network does not fit {game.name} {net.sizes} ({first})") from None
     net.encoder = trained
+    race_model = (payload.get("extra") or {}).get("race_model")
+    if race_model is not None:
+        net.race = TDNetwork(input_size(trained), cfg.hidden, head.n, cfg.activation)
+        try:
+            net.race.load_state_dict(race_model)
+        except (RuntimeError, KeyError, TypeError) as e:
+            first = str(e).strip().splitlines()[0]
+            raise checkpoints.CheckpointError(f"{path}: its race network does not fit ({first})") from None
+        net.race.encoder = trained
     return net, head, cfg, payload
 
 
@@ -130,10 +143,17 @@ def restore_run(
             raise checkpoints.CheckpointError(
                 f"{path} has {name}={getattr(saved, name)!r}, the config asks for {getattr(cfg, name)!r}"
             )
+    if net.race is not None and not cfg.race_net:
+        raise checkpoints.CheckpointError(f"{path} has a race network; the config asks for none (race_net = false)")
+    if cfg.race_net and net.race is None:  # the run adds one: it starts as the contact network
+        net.race = copy_as_race(net)
     extra = payload.get("extra", {})
     td = TDLambda(net, head, cfg.lam, cfg.gamma)
     for e, saved_e in zip(td.traces, extra.get("traces", []), strict=False):
         e[...] = saved_e.numpy()
+    if td.race is not None:
+        for e, saved_e in zip(td.race.traces, extra.get("race_traces", []), strict=False):
+            e[...] = saved_e.numpy()
     rng = random.Random(cfg.seed)
     if "rng" in extra:
         _set_rng_state(rng, extra["rng"])

@@ -41,6 +41,10 @@ class TDConfig:
     """on an exploratory play, back up the greedy play's value instead and restart the trace (Watkins-style)"""
     exact: bool = False
     """end each self-play game where the game knows its exact value (backgammon: the bear-off database) and learn it"""
+    race_net: bool = False
+    """a second network of the same shape for race positions (the game's position_class 1: backgammon without
+    contact), trained on the games' races; the contact network's last afterstate learns the race network's value
+    (added to a run on --resume, it starts as a copy of the contact network)"""
     symmetry: bool = False
     """sum each trace gradient over the game's symmetric images of the afterstate (`game.symmetries`); lower α"""
     init_scale: float = 1.0
@@ -88,6 +92,8 @@ class TDConfig:
             raise ValueError(f"eval_ply must be 0 or 1, got {self.eval_ply}")
         if self.backend not in ("local", "ray"):
             raise ValueError(f"backend must be local or ray, got {self.backend!r}")
+        if self.race_net and (self.epsilon > 0 or self.symmetry):
+            raise ValueError("race_net plays greedily without symmetry images: set epsilon = 0 and symmetry = false")
         if self.sync_merge not in ("mean", "sum"):
             raise ValueError(f"sync_merge must be mean or sum, got {self.sync_merge!r}")
         if self.workers < 1 or self.sync_games < 1:

@@ -17,7 +17,7 @@ from games import State
 from games.agent import cube_action_named
 from games.backgammon_equity import CubeAnalysis, Probabilities, analyse, position_efficiency
 from training.td.heads import Head
-from training.td.lookahead import afterstates, encode, game_over_payoff
+from training.td.lookahead import afterstates, forward, game_over_payoff, outputs
 from training.td.network import TDNetwork
 
 
@@ -53,8 +53,7 @@ def preroll_outputs(net: TDNetwork, head: Head, state: State) -> np.ndarray:
             payoff = game_over_payoff(t.afterstate, roller)
             exact.append(None if payoff is None else head.target(payoff))
             rows.append(t.afterstate)
-    x = encode(rows, roller, net.encoder)
-    v = net.forward_np(x[:, : net.sizes[0]])[-1].astype(np.float64)  # [R, n]
+    v = outputs(forward(net, rows, roller)).astype(np.float64)  # [R, n]
     for i, target in enumerate(exact):
         if target is not None:
             v[i] = target

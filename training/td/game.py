@@ -11,7 +11,7 @@ from games.base import sample_outcome
 from training.td.config import TDConfig
 from training.td.heads import Head
 from training.td.learner import TDLambda
-from training.td.lookahead import afterstates, best_index, evaluate_afterstates
+from training.td.lookahead import RaceActs, afterstates, best_index, evaluate_afterstates
 from training.td.network import TDNetwork
 
 
@@ -47,7 +47,14 @@ def self_play_game(
         elif state.is_terminal():
             break
         else:
-            td.step(acts, i, mover, alpha, _images(game, state, mover, cfg))
+            learner, chosen = td, acts
+            if isinstance(acts, RaceActs):
+                chosen = acts.contact
+                if acts.is_race[i]:  # a race: the race network learns from here on
+                    if td.u_prev is not None:
+                        td.hand_over(td.head.to_p0(acts.race[-1][i], mover), alpha)
+                    learner, chosen = td.race, acts.race
+            learner.step(chosen, i, mover, alpha, _images(game, state, mover, cfg))  # type: ignore[union-attr]
             exact = game.exact_value(state, 0) if cfg.exact else None
             if exact is not None:  # the rest of the game is known: learn its value and stop here
                 td.finish_at(td.head.gammonless_target(exact), alpha)

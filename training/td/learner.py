@@ -35,9 +35,22 @@ class TDLambda:
         # and a gradient is added divided by it; folded back in when it gets small, and at every reset.
         self.scale = 1.0
         self.u_prev: np.ndarray | None = None  # player-0 view of the last afterstate [n]
+        # the race network's own learner (race_net): it takes over from this one when a game becomes a race
+        self.race = TDLambda(net.race, head, lam, gamma) if net.race is not None else None
 
     def reset(self) -> None:
-        """Start a new game (or cut the trace): zero traces, no previous afterstate."""
+        """Start a new game (or cut the trace): zero traces, no previous afterstate (the race learner's too)."""
+        self.flat_traces.fill(0.0)
+        self.scale = 1.0
+        self.u_prev = None
+        if self.race is not None:
+            self.race.reset()
+
+    def hand_over(self, target0: np.ndarray, alpha: float) -> None:
+        """The game became a race: this network's last afterstate learns `target0` (the race network's value,
+        player 0's view) and its trace ends; the race learner goes on."""
+        if self.u_prev is not None:
+            self.update(self.gamma * target0, alpha)
         self.flat_traces.fill(0.0)
         self.scale = 1.0
         self.u_prev = None
@@ -123,7 +136,11 @@ class TDLambda:
         self.finish_at(self.head.target(payoff0), alpha)
 
     def finish_at(self, target0: np.ndarray, alpha: float) -> None:
-        """The game's value is known from here (player 0's view of the outputs): update towards it and reset."""
-        if self.u_prev is not None:
+        """The game's value is known from here (player 0's view of the outputs): update towards it and reset.
+
+        In a race (the race learner has taken over) the race network learns it."""
+        if self.race is not None and self.race.u_prev is not None:
+            self.race.update(self.race.gamma * target0, alpha)
+        elif self.u_prev is not None:
             self.update(self.gamma * target0, alpha)
         self.reset()

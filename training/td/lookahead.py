@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import random
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -58,9 +59,8 @@ def evaluate_states(net: TDNetwork, head: Head, states: Sequence[State], mover: 
     A network trained on the cubeless game reads the first units of a cube game's observation (its
     cubeless part: docs/backgammon.md), so the same network plays money games and matches.
     """
-    x = encode(states, mover, net.encoder)
-    acts = net.forward_np(x[:, : net.sizes[0]] if x.shape[1] != net.sizes[0] else x)
-    eq = head.equity(acts[-1])
+    acts = forward(net, states, mover)
+    eq = head.equity(outputs(acts))
     for i, s in enumerate(states):
         payoff = game_over_payoff(s, mover)
         if payoff is not None:
@@ -70,6 +70,34 @@ def evaluate_states(net: TDNetwork, head: Head, states: Sequence[State], mover: 
             if exact is not None:
                 eq[i] = exact
     return eq, acts
+
+
+class RaceActs(NamedTuple):
+    """Activations of a batch with race positions: both networks' (every row) and which rows are races."""
+
+    contact: list[np.ndarray]
+    race: list[np.ndarray]
+    is_race: np.ndarray  # [N] bool
+
+
+def forward(net: TDNetwork, states: Sequence[State], player: int) -> list[np.ndarray] | RaceActs:
+    """Activations for states seen by `player`; with a race network and race positions among them, a RaceActs."""
+    x = encode(states, player, net.encoder)
+    x = x[:, : net.sizes[0]] if x.shape[1] != net.sizes[0] else x
+    acts = net.forward_np(x)
+    if net.race is None:
+        return acts
+    is_race = np.array([s.game.position_class(s) == 1 for s in states])
+    if not is_race.any():
+        return acts
+    return RaceActs(acts, net.race.forward_np(x), is_race)
+
+
+def outputs(acts: list[np.ndarray] | RaceActs) -> np.ndarray:
+    """The outputs [N, n] of `forward`'s activations (race rows from the race network)."""
+    if isinstance(acts, RaceActs):
+        return np.where(acts.is_race[:, None], acts.race[-1], acts.contact[-1])
+    return acts[-1]
 
 
 def reply_equity(net: TDNetwork, head: Head, node: State, mover: int) -> float:

@@ -38,6 +38,7 @@ class TDNetwork(nn.Module):
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes, sizes[1:], strict=False))
         self.encoder: Game | None = None  # the game whose observations the network reads (set by its builder)
         self.exact = False  # play: the game's exact values where it has them (backgammon's bear-off database)
+        self.race: TDNetwork | None = None  # the race network (race_net): positions of the game's class 1
         self._f, self._df = _act(activation)
         self._views()
 
@@ -52,6 +53,13 @@ class TDNetwork(nn.Module):
             p.data = torch.from_numpy(v)
         self.W = views[0::2]  # [out, in] each
         self.b = views[1::2]  # [out] each
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        # the race network is a companion, not a submodule: its weights stay out of this one's state_dict
+        if name == "race":
+            object.__setattr__(self, name, value)
+        else:
+            super().__setattr__(name, value)
 
     def init_weights(self, rng: np.random.Generator, scale: float) -> None:
         """Uniform weights in ±scale/sqrt(fan_in), zero biases, from a seeded generator."""
@@ -131,4 +139,28 @@ def build_network(game: Game, cfg: TDConfig) -> tuple[TDNetwork, Head]:
     net = TDNetwork(input_size(game), cfg.hidden, head.n, cfg.activation)
     net.init_weights(np.random.default_rng(cfg.seed), cfg.init_scale)
     net.encoder = game
+    if cfg.race_net:
+        net.race = TDNetwork(input_size(game), cfg.hidden, head.n, cfg.activation)
+        net.race.init_weights(np.random.default_rng((cfg.seed, 1)), cfg.init_scale)
+        net.race.encoder = game
     return net, head
+
+
+def model_flat(net: TDNetwork) -> np.ndarray:
+    """Every weight of the model in one vector: the network's flat buffer, then the race network's (a copy)."""
+    return net.flat.copy() if net.race is None else np.concatenate([net.flat, net.race.flat])
+
+
+def set_model_flat(net: TDNetwork, flat: np.ndarray) -> None:
+    """Write `model_flat`'s vector back into the network (and its race network)."""
+    net.flat[...] = flat[: net.flat.size]
+    if net.race is not None:
+        net.race.flat[...] = flat[net.flat.size :]
+
+
+def copy_as_race(net: TDNetwork) -> TDNetwork:
+    """A race network that starts as a copy of `net` (a warm start for a run that adds one)."""
+    race = TDNetwork(net.sizes[0], net.sizes[1:-1], net.sizes[-1], net.activation)
+    race.flat[...] = net.flat
+    race.encoder = net.encoder
+    return race

@@ -21,7 +21,7 @@ from training.parallel import Backend, make_backend
 from training.td.config import TDConfig
 from training.td.game import self_play_game
 from training.td.learner import TDLambda
-from training.td.network import TDNetwork, build_network
+from training.td.network import TDNetwork, build_network, model_flat, set_model_flat
 from training.threads import single_threaded
 
 _WORKER: dict[str, Any] = {}
@@ -56,10 +56,10 @@ def worker_games(job: tuple[int, list[float]], flat: np.ndarray, setup: tuple) -
         worker_init(*setup)
         _WORKER["setup"] = setup
     w = _WORKER
-    w["net"].flat[...] = flat
+    set_model_flat(w["net"], flat)
     rng = random.Random(seed)
     turns = sum(self_play_game(w["game"], w["net"], w["head"], w["td"], w["cfg"], rng, a) for a in alphas)
-    return w["net"].flat.copy(), turns
+    return model_flat(w["net"]), turns
 
 
 def parallel_round(
@@ -78,11 +78,12 @@ def parallel_round(
             alphas = [cfg.alpha_at(g) for g in range(start, start + n)]
             jobs.append((cfg.seed * 1_000_003 + games_done * 64 + w, alphas))
             start += n
-    flat = pool.put(net.flat)
+    start_flat = model_flat(net)  # [P]: the network's weights, then the race network's
+    flat = pool.put(start_flat)
     results = [r for _, r in pool.map(worker_games, jobs, shared=(flat, setup), ordered=True)]
     copies = np.stack([flat for flat, _ in results])  # [workers, P]
     if cfg.sync_merge == "sum":
-        net.flat += (copies - net.flat).sum(axis=0)  # every copy's change, in full
+        set_model_flat(net, start_flat + (copies - start_flat).sum(axis=0))  # every copy's change, in full
     else:
-        net.flat[...] = copies.mean(axis=0)
+        set_model_flat(net, copies.mean(axis=0))
     return total, sum(t for _, t in results)

@@ -126,22 +126,36 @@ def lookahead_equity(net: TDNetwork, head: Head, after: State, mover: int) -> fl
 def replies_equity(net: TDNetwork, head: Head, nodes: Sequence[tuple[float, State]], mover: int) -> float:
     """Σ p · (equity for `mover` after the best 0-ply play at node), all replies in one forward pass per player."""
     total = 0.0
-    groups: dict[int, list] = {}  # deciding player -> [(p, first row, end row)], afterstates
+    live: list[tuple[float, State]] = []
     for p, node in nodes:
         payoff = game_over_payoff(node, mover)
         if payoff is not None:
             total += p * head.terminal_equity(payoff)
-            continue
+        else:
+            live.append((p, node))
+    for (p, node), (_, eq) in zip(live, best_plays(net, head, [node for _, node in live]), strict=True):
+        total += p * (eq if node.current_player == mover else -eq)
+    return total
+
+
+def best_plays(net: TDNetwork, head: Head, nodes: Sequence[State]) -> list[tuple[State, float]]:
+    """For each decision node: (its player's best 0-ply afterstate, that afterstate's equity for the player).
+
+    Every node's afterstates go through the network together, one forward pass per deciding player.
+    """
+    out: list[tuple[State, float] | None] = [None] * len(nodes)
+    groups: dict[int, tuple[list[tuple[int, int, int]], list[State]]] = {}  # player -> [(node, lo, hi)], states
+    for i, node in enumerate(nodes):
         spans, states = groups.setdefault(node.current_player, ([], []))
         ts = afterstates(node)
-        spans.append((p, len(states), len(states) + len(ts)))
+        spans.append((i, len(states), len(states) + len(ts)))
         states.extend(t.afterstate for t in ts)
     for player, (spans, states) in groups.items():
         eq, _ = evaluate_states(net, head, states, player)
-        sign = 1.0 if player == mover else -1.0
-        for p, lo, hi in spans:
-            total += p * sign * float(eq[lo:hi].max())
-    return total
+        for i, lo, hi in spans:
+            j = lo + int(np.argmax(eq[lo:hi]))
+            out[i] = (states[j], float(eq[j]))
+    return out  # type: ignore[return-value]
 
 
 def best_index(eq: np.ndarray, rng: random.Random) -> int:

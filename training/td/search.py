@@ -26,8 +26,8 @@ from games import State, Turn
 from training.td.heads import Head
 from training.td.lookahead import (
     afterstates,
+    best_plays,
     evaluate_afterstates,
-    evaluate_states,
     game_over_payoff,
     lookahead_equity,
     past_cube,
@@ -58,18 +58,8 @@ def survivors(eq: np.ndarray, top: int, within: float) -> np.ndarray:
 
 def best_replies(net: TDNetwork, head: Head, nodes: Sequence[tuple[float, State]]) -> list[tuple[float, State]]:
     """For each (p, decision node): (p, the afterstate of its player's best 0-ply play); one pass per player."""
-    out: list[tuple[float, State] | None] = [None] * len(nodes)
-    groups: dict[int, tuple[list[tuple[int, int, int]], list[State]]] = {}
-    for i, (_, node) in enumerate(nodes):
-        spans, states = groups.setdefault(node.current_player, ([], []))
-        ts = afterstates(node)
-        spans.append((i, len(states), len(states) + len(ts)))
-        states.extend(t.afterstate for t in ts)
-    for player, (spans, states) in groups.items():
-        eq, _ = evaluate_states(net, head, states, player)
-        for i, lo, hi in spans:
-            out[i] = (nodes[i][0], states[lo + int(np.argmax(eq[lo:hi]))])
-    return out  # type: ignore[return-value]
+    best = best_plays(net, head, [node for _, node in nodes])
+    return [(p, after) for (p, _), (after, _) in zip(nodes, best, strict=True)]
 
 
 def two_ply(net: TDNetwork, head: Head, after: State, mover: int) -> float:

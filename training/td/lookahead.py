@@ -125,17 +125,24 @@ def lookahead_equity(net: TDNetwork, head: Head, after: State, mover: int) -> fl
 
 def replies_equity(net: TDNetwork, head: Head, nodes: Sequence[tuple[float, State]], mover: int) -> float:
     """Σ p · (equity for `mover` after the best 0-ply play at node), all replies in one forward pass per player."""
-    total = 0.0
-    live: list[tuple[float, State]] = []
+    total, live = split_finished(head, nodes, mover)
+    for (p, node), (_, eq) in zip(live, best_plays(net, head, [node for _, node in live]), strict=True):
+        total += p * (eq if node.current_player == mover else -eq)
+    return total
+
+
+def split_finished(
+    head: Head, nodes: Sequence[tuple[float, State]], mover: int
+) -> tuple[float, list[tuple[float, State]]]:
+    """(Σ p · exact equity for `mover` over the nodes whose game is over, the (p, node) pairs still in play)."""
+    total, live = 0.0, []
     for p, node in nodes:
         payoff = game_over_payoff(node, mover)
         if payoff is not None:
             total += p * head.terminal_equity(payoff)
         else:
             live.append((p, node))
-    for (p, node), (_, eq) in zip(live, best_plays(net, head, [node for _, node in live]), strict=True):
-        total += p * (eq if node.current_player == mover else -eq)
-    return total
+    return total, live
 
 
 def best_plays(net: TDNetwork, head: Head, nodes: Sequence[State]) -> list[tuple[State, float]]:

@@ -32,6 +32,7 @@ from training.td.lookahead import (
     lookahead_equity,
     past_cube,
     replies_equity,
+    split_finished,
 )
 from training.td.network import TDNetwork
 
@@ -69,19 +70,11 @@ def two_ply(net: TDNetwork, head: Head, after: State, mover: int) -> float:
         return head.terminal_equity(payoff)
     node = past_cube(after)
     rolls = [(p, node.apply(o)) for o, p in node.chance_outcomes()] if node.is_chance() else [(1.0, node)]
-    total, live = 0.0, []
-    for p, decision in rolls:
-        pay = game_over_payoff(decision, mover)
-        if pay is not None:
-            total += p * head.terminal_equity(pay)
-        else:
-            live.append((p, decision))
+    total, live = split_finished(head, rolls, mover)
+    done, replies = split_finished(head, best_replies(net, head, live), mover)
+    total += done
     deeper: list[tuple[float, State]] = []  # (probability, our decision node after the opponent's reply and our roll)
-    for p, reply in best_replies(net, head, live):
-        pay = game_over_payoff(reply, mover)
-        if pay is not None:
-            total += p * head.terminal_equity(pay)
-            continue
+    for p, reply in replies:
         ours = past_cube(reply)
         if ours.is_chance():
             deeper.extend((p * q, ours.apply(o)) for o, q in ours.chance_outcomes())

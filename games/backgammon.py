@@ -404,32 +404,15 @@ class Backgammon(Game):
                     f"line {lineno}: cannot read {line!r}: expected a play line like "
                     f"'  1. X 31: 8/5 6/5   {START_POSITION_ID}' (a selfplay backgammon record)"
                 )
-            _, letter, d1, d2, play, pid, opening = m.groups()
-            mover, dice = LETTERS.index(letter), (int(d1), int(d2))
+            _, letter, d1, d2, _, _, opening = m.groups()
             if state is None:
-                state = start = self._record_start(start_text, mover, dice, opening, lineno)
-            where = f"line {lineno}"
+                state = start = self._record_start(
+                    start_text, LETTERS.index(letter), (int(d1), int(d2)), opening, lineno
+                )
             if state.is_terminal():
-                raise NotationError(f"{where}: a play after the end of the game ({state.result_text()})")
-            if state.is_chance():
-                if state.turn < 0:
-                    if opening is None:
-                        raise NotationError(f"{where}: the opening roll needs its note, e.g. '(opening X3 O1)'")
-                    outcome = self.roll_outcome(int(opening[1]), int(opening[4]), opening=True)
-                else:
-                    outcome = self.roll_outcome(*dice)
-                actions.append(outcome)
-                state = state.apply(outcome)
-            if state.current_player != mover or sorted(state.dice[:2]) != sorted(dice):
-                seen = f"{LETTERS[state.current_player]} {''.join(map(str, state.dice[:2]))}"
-                raise NotationError(f"{where}: the line says {letter} {d1}{d2}, the replay has {seen}")
-            if pid != state.position_id():
-                raise NotationError(f"{where}: Position ID {pid} differs from the replay's {state.position_id()}")
-            try:
-                turn = record_play(state, play)
-            except ValueError as e:
-                kind = IllegalActionError if isinstance(e, IllegalActionError) else NotationError
-                raise kind(f"{where}: cannot read {play!r}: {str(e).splitlines()[0]}") from None
+                raise NotationError(f"line {lineno}: a play after the end of the game ({state.result_text()})")
+            state, turn = read_play_line(state, m, actions, f"line {lineno}")
+            mover = state.current_player
             if unfinished:
                 raise NotationError(f"line {unfinished}: the play is not complete, yet more plays follow")
             state = apply_all(state, turn)
@@ -573,6 +556,35 @@ def record_play_line(n: int, turn_start: BackgammonState, turn: Sequence[int], r
     play = turn_start.turn_to_string(turn)
     note = f"   ({roll})" if roll.startswith("opening") else ""
     return f"{n:>3}. {mover} {dice}: {play:<28} {turn_start.position_id()}{note}"
+
+
+def read_play_line(state: State, m: re.Match, actions: list[int], where: str) -> tuple[State, list[int]]:
+    """Replay a record's play line `m` (RECORD_LINE) at `state`: roll its dice (appended to `actions`), check
+    the mover, dice and Position ID, and read the play; (the state before the play, its actions).
+
+    The cubeless and cube record readers share it; NotationError / IllegalActionError name `where`.
+    """
+    _, letter, d1, d2, play, pid, opening = m.groups()
+    mover, dice = LETTERS.index(letter), (int(d1), int(d2))
+    if state.is_chance():
+        if state.turn < 0:
+            if opening is None:
+                raise NotationError(f"{where}: the opening roll needs its note, e.g. '(opening X3 O1)'")
+            outcome = state.game.roll_outcome(int(opening[1]), int(opening[4]), opening=True)
+        else:
+            outcome = state.game.roll_outcome(*dice)
+        actions.append(outcome)
+        state = state.apply(outcome)
+    if state.current_player != mover or sorted(state.dice[:2]) != sorted(dice):
+        seen = state.render().splitlines()[-1].strip()
+        raise NotationError(f"{where}: the line says {letter} {d1}{d2}; the replay has {seen}")
+    if pid != state.position_id():
+        raise NotationError(f"{where}: Position ID {pid} differs from the replay's {state.position_id()}")
+    try:
+        return state, record_play(state, play)
+    except ValueError as e:
+        kind = IllegalActionError if isinstance(e, IllegalActionError) else NotationError
+        raise kind(f"{where}: cannot read {play!r}: {str(e).splitlines()[0]}") from None
 
 
 def record_play(state: BackgammonState, text: str) -> list[int]:

@@ -50,7 +50,7 @@ from games.backgammon import (
     check_scoring,
     decode_position_id,
     encode_position_id,
-    record_play,
+    read_play_line,
     record_play_line,
     split_games,
 )
@@ -310,32 +310,13 @@ class CubeBackgammon(Backgammon):
         return state.apply(action)
 
     def _replay_play_line(self, state: CubeState, m: re.Match, actions: list[int], where: str) -> CubeState:
-        _, letter, d1, d2, play, pid, opening = m.groups()
-        mover, dice = LETTERS.index(letter), (int(d1), int(d2))
+        mover = LETTERS.index(m.group(2))
         if state.is_terminal():
             raise NotationError(f"{where}: a play after the end ({state.result_text()})")
         if state.cube_decision == "double" and state.current_player == mover:
             actions.append(ROLL)  # a play after the on-roll decision: the player rolled
             state = state.apply(ROLL)
-        if state.is_chance():
-            if state.turn < 0:
-                if opening is None:
-                    raise NotationError(f"{where}: the opening roll needs its note, e.g. '(opening X3 O1)'")
-                outcome = self.roll_outcome(int(opening[1]), int(opening[4]), opening=True)
-            else:
-                outcome = self.roll_outcome(*dice)
-            actions.append(outcome)
-            state = state.apply(outcome)
-        if state.current_player != mover or sorted(state.dice[:2]) != sorted(dice):
-            seen = state.render().splitlines()[-1].strip()
-            raise NotationError(f"{where}: the line says {letter} {d1}{d2}; the replay has {seen}")
-        if pid != state.position_id():
-            raise NotationError(f"{where}: Position ID {pid} differs from the replay's {state.position_id()}")
-        try:
-            turn = record_play(state, play)
-        except ValueError as e:
-            kind = IllegalActionError if isinstance(e, IllegalActionError) else NotationError
-            raise kind(f"{where}: cannot read {play!r}: {str(e).splitlines()[0]}") from None
+        state, turn = read_play_line(state, m, actions, where)
         actions.extend(turn)
         return apply_all(state, turn)
 

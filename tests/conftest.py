@@ -11,3 +11,14 @@ def one_torch_thread():
     threads = torch_threads(1)
     yield
     torch_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def gnubg():
+    """One GNU Backgammon process per test module (skips the test without gnubg)."""
+    from selfplay.gnubg import Gnubg, find_gnubg
+
+    if find_gnubg() is None:
+        pytest.skip("GNU Backgammon (gnubg) is not installed")
+    with Gnubg() as g:
+        yield g

@@ -12,10 +12,9 @@ from games.base import sample_outcome, split_turns
 from selfplay.agents import make_agent
 from selfplay.analysis import AnalysisError, analyse
 from selfplay.cli import main
-from selfplay.gnubg import Gnubg, GnubgAgent, find_gnubg
+from selfplay.gnubg import Gnubg, GnubgAgent
 from selfplay.play import PlaySession, Seat
-
-needs_gnubg = pytest.mark.skipif(find_gnubg() is None, reason="GNU Backgammon (gnubg) is not installed")
+from tests.gnubg_testing import needs_gnubg
 
 
 def random_actions(game, start, rng, limit):

@@ -12,8 +12,7 @@ from games.spec import make_game
 from selfplay.arena.mat import MatGame, mat_text, play_text
 from selfplay.cli import main
 from selfplay.gnubg import find_gnubg
-
-needs_gnubg = pytest.mark.skipif(find_gnubg() is None, reason="GNU Backgammon (gnubg) is not installed")
+from tests.gnubg_testing import needs_gnubg
 
 
 class CubeHappy(Agent):

@@ -29,10 +29,10 @@ from games.backgammon_cube import (
 )
 from games.base import sample_outcome
 from selfplay.gnubg import find_gnubg
+from tests.gnubg_testing import needs_gnubg
 
 SCRIPT = Path(__file__).parent / "data" / "gnubg_match_ids.py"
 MONEY = games.make("backgammon", cube="money")
-needs_gnubg = pytest.mark.skipif(find_gnubg() is None, reason="GNU Backgammon (gnubg) is not installed")
 
 
 def fields(**changes) -> MatchIdFields:

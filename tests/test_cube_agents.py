@@ -15,22 +15,14 @@ from games.backgammon import BEAVER, DOUBLE, DROP, ROLL, TAKE
 from games.backgammon_equity import Probabilities, analyse, pips, position_efficiency
 from selfplay.agents import AGENT_KINDS, AgentSpecError, make_agent
 from selfplay.arena.match import play_game
-from selfplay.gnubg import Gnubg, GnubgAgent, cube_info, find_gnubg, gnubg_board, gnubg_cube_words
+from selfplay.gnubg import GnubgAgent, cube_info, find_gnubg, gnubg_board, gnubg_cube_words
+from tests.gnubg_testing import needs_gnubg
 from training.td.cube import cube_analysis, preroll_outputs, probabilities
 from training.td.heads import Head
 from training.td.network import TDNetwork
 
 MONEY = games.make("backgammon", cube="money")
 MATCH3 = games.make("backgammon", match=3)
-needs_gnubg = pytest.mark.skipif(find_gnubg() is None, reason="GNU Backgammon (gnubg) is not installed")
-
-
-@pytest.fixture(scope="module")
-def gnubg():
-    if find_gnubg() is None:
-        pytest.skip("GNU Backgammon (gnubg) is not installed")
-    with Gnubg() as g:
-        yield g
 
 
 @pytest.fixture(scope="module")

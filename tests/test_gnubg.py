@@ -10,18 +10,10 @@ import games
 from games.backgammon import START_POSITION_ID, action_id
 from games.base import sample_outcome
 from selfplay.agents import AgentSpecError, make_agent
-from selfplay.gnubg import Gnubg, GnubgAgent, GnubgError, find_gnubg, gnubg_board, play_from_move
+from selfplay.gnubg import Gnubg, GnubgAgent, GnubgError, gnubg_board, play_from_move
+from tests.gnubg_testing import needs_gnubg
 
 G = games.make("backgammon")
-needs_gnubg = pytest.mark.skipif(find_gnubg() is None, reason="GNU Backgammon (gnubg) is not installed")
-
-
-@pytest.fixture(scope="module")
-def gnubg():
-    if find_gnubg() is None:
-        pytest.skip("GNU Backgammon (gnubg) is not installed")
-    with Gnubg() as g:
-        yield g
 
 
 @needs_gnubg

@@ -51,7 +51,6 @@ class TDAgent(TurnAgent):
         self.net, self.head, self.ply, self.cube = net, head, ply, cube
         net.exact = exact  # the game's exact values (backgammon: the bear-off database) in every ply
         self.move_filter = move_filter or MoveFilter(top=top)
-        self.top = self.move_filter.top
         self.rng = random.Random(seed)
 
     @classmethod

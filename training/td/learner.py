@@ -29,7 +29,8 @@ class TDLambda:
         self._first = split_flat(self.flat_traces, [(in0, out0)])[0]  # [n, in, out]
         self._w0 = out0 * in0  # the first layer's weights are flat[:_w0]
         self._traces = [self._first.transpose(0, 2, 1), *split_flat(self.flat_traces, shapes)[1:]]
-        self._outer = [np.zeros((head.n, *shape), dtype=np.float32) for shape in shapes[0::2]]  # scratch [n, out, in]
+        # scratch [n, out, in] for the outer products of the layers after the first (the first's go by rows)
+        self._outer = [None] + [np.zeros((head.n, *shape), dtype=np.float32) for shape in shapes[2::2]]
         self._scratch = np.zeros(net.flat.size, dtype=np.float32)  # [P]
         # The true traces are scale * flat_traces: decaying multiplies `scale` (no pass over the traces)
         # and a gradient is added divided by it; folded back in when it gets small, and at every reset.
@@ -107,6 +108,7 @@ class TDLambda:
                     self._first[:, nz, :] += a[nz][None, :, None] * dp[:, None, :]
                 else:
                     outer = self._outer[layer]
+                    assert outer is not None
                     np.multiply(dp[:, :, None], a[None, None, :], out=outer)  # ∇ of W for every output: δ ⊗ input
                     eW += outer
                 eb += dp

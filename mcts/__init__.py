@@ -7,7 +7,7 @@
 Imports only `games` and numpy (no torch, nothing from training/ or selfplay/).
 """
 
-from mcts.batch import search_batch
+from mcts.batch import SearchQueue, search_batch
 from mcts.config import MCTSConfig
 from mcts.debug import render
 from mcts.evaluators import Evaluator, RolloutEvaluator, UniformEvaluator, rollout_returns, uniform_priors
@@ -19,6 +19,7 @@ __all__ = [
     "MCTSConfig",
     "Node",
     "RolloutEvaluator",
+    "SearchQueue",
     "SearchResult",
     "Tree",
     "TreeSearch",

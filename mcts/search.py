@@ -85,23 +85,19 @@ def make_select(config: MCTSConfig) -> SelectFn:
             fpu = fpu_value
         else:
             fpu = sgn * node.value_sum / big_n - fpu_reduction
-        if solver:
-            scores = [
-                fpu + k * p
-                if ch is None
-                else (
-                    sgn * ch.proven
-                    if ch.proven is not None
-                    else sgn * ch.value_sum / ch.visits + k * p / (1 + ch.visits)
-                )
-                for ch, p in zip(children, priors, strict=True)  # type: ignore[arg-type]
-            ]
-        else:
-            scores = [
-                fpu + k * p if ch is None else sgn * ch.value_sum / ch.visits + k * p / (1 + ch.visits)
-                for ch, p in zip(children, priors, strict=True)  # type: ignore[arg-type]
-            ]
-        return scores.index(max(scores))
+        # One pass keeping the first best (a loop beats a list, max and index here: this runs every step).
+        best, best_i = -math.inf, 0
+        for i, ch in enumerate(children):  # type: ignore[arg-type]
+            if ch is None:
+                score = fpu + k * priors[i]
+            elif solver and ch.proven is not None:
+                score = sgn * ch.proven
+            else:
+                n = ch.visits
+                score = sgn * ch.value_sum / n + k * priors[i] / (1 + n)
+            if score > best:
+                best, best_i = score, i
+        return best_i
 
     return puct
 
@@ -346,12 +342,12 @@ class TreeSearch:
                 return None
             node = child
 
-    def expand(self, leaf: Node, path: list[Node], priors: Sequence[float] | None, value: float) -> None:
-        """Give `leaf` children and priors ([A] evaluator row as a list; None: uniform); back up `value` (mover's view)."""
+    def expand(self, leaf: Node, path: list[Node], priors: Sequence[float] | np.ndarray | None, value: float) -> None:
+        """Give `leaf` children and priors ([A] evaluator row, a list or array; None: uniform); back up `value` (mover's view)."""
         actions = leaf.state.legal_actions()
         k = len(actions)
         if self.use_priors and priors is not None:
-            p = [priors[a] for a in actions]
+            p = priors[actions].tolist() if isinstance(priors, np.ndarray) else [priors[a] for a in actions]
             total = sum(p)
             p = [x / total for x in p] if total > 0 else [1.0 / k] * k
         else:

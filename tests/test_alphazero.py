@@ -14,7 +14,7 @@ from selfplay.arena.store import Store
 from selfplay.trainers.alphazero import make_evaluator
 from training.alphazero.config import AlphaZeroConfig, load_config, to_toml
 from training.alphazero.loop import train_run
-from training.alphazero.net import NetConfig, NetEvaluator, encode, make_net
+from training.alphazero.net import InferenceNet, NetConfig, NetEvaluator, encode, fold_batch_norm, make_net
 from training.alphazero.selfplay import augment, play_games
 from training.checkpoints import CheckpointError
 
@@ -72,6 +72,44 @@ def test_net_shapes_and_masking(name):
         off = np.ones(game.num_actions, bool)
         off[legal] = False
         assert (p[off] == 0).all()  # illegal actions get exactly zero prior
+
+
+def with_batch_norm_statistics(net, seed):
+    """`net` (eval mode) with random batch-norm statistics and affine terms, as a trained net has."""
+    gen = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for m in net.modules():
+            if isinstance(m, torch.nn.BatchNorm1d | torch.nn.BatchNorm2d):
+                m.running_mean.copy_(torch.randn(m.num_features, generator=gen) * 0.5)
+                m.running_var.copy_(torch.rand(m.num_features, generator=gen) * 2 + 0.1)
+                m.weight.copy_(torch.randn(m.num_features, generator=gen) * 0.5 + 1)
+                m.bias.copy_(torch.randn(m.num_features, generator=gen) * 0.2)
+    return net.eval()
+
+
+@pytest.mark.parametrize("name", ["checkers", "backgammon"])
+def test_inference_net_is_the_network_with_batch_norm_folded(name):
+    game = games.make(name)
+    net = with_batch_norm_statistics(make_net(game, NetConfig(channels=16, blocks=2, value_hidden=8), seed=3), 4)
+    obs, mask = encode(decision_states(game, 24, seed=5))
+    with torch.inference_mode():
+        logits, value = net(torch.from_numpy(obs), torch.from_numpy(mask))
+    ref_p, ref_v = torch.softmax(logits, -1).numpy(), value.double().numpy()
+    folded = fold_batch_norm(net)
+    assert not any(isinstance(m, torch.nn.BatchNorm1d | torch.nn.BatchNorm2d) for m in folded.modules())
+    p, v = InferenceNet(net)(obs, mask)
+    assert p.dtype == np.float32 and v.dtype == np.float64
+    assert np.abs(p - ref_p).max() < 1e-5 and np.abs(v - ref_v).max() < 1e-5
+    assert (p[~mask] == 0).all()
+    # bfloat16: batches of at least bf16_min_batch rows, within bf16's ~3 significant digits; smaller ones fp32
+    half = InferenceNet(net, precision="bf16", bf16_min_batch=8)
+    p16, v16 = half(obs, mask)
+    assert 0 < np.abs(p16 - ref_p).max() < 0.03 and np.abs(v16 - ref_v).max() < 0.03
+    small_p, small_v = half(obs[:4], mask[:4])
+    fp32_p, fp32_v = InferenceNet(net)(obs[:4], mask[:4])
+    assert small_p.tobytes() == fp32_p.tobytes() and small_v.tobytes() == fp32_v.tobytes()
+    with pytest.raises(ValueError, match="precision 'fp16': expected one of fp32, bf16, auto"):
+        InferenceNet(net, precision="fp16")
 
 
 def test_evaluator_cache_gives_the_same_answers():

@@ -20,7 +20,7 @@ import games
 from training.alphazero import selfplay as selfplay_module
 from training.alphazero.config import AlphaZeroConfig, load_config
 from training.alphazero.inference import SERVER_LOST, Batcher, LocalServer, ServerClient, model_args
-from training.alphazero.net import encode, forward, make_net, resolve_device, state_dict_numpy
+from training.alphazero.net import InferenceNet, encode, make_net, resolve_device, state_dict_numpy
 from training.alphazero.selfplay import SelfPlayPool
 
 TTT = games.make("tictactoe")
@@ -94,16 +94,16 @@ def test_batcher_closes_a_batch_at_max_batch_rows_or_after_max_wait():
 # --- answers ---------------------------------------------------------------------------------------
 
 
-def test_server_returns_exactly_what_a_direct_forward_pass_returns(server_of, weights, one_torch_thread):
+def test_server_returns_exactly_what_a_direct_inference_pass_returns(server_of, weights, one_torch_thread):
     states = positions(40)
     obs, mask = encode(states)
     net = make_net(TTT, config().net)
     net.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
     net.eval()
-    cpu = torch.device("cpu")
+    forward = InferenceNet(net, "cpu")  # the server's arithmetic: batch norm folded, fp32 (the config's precision)
     # unpadded: one request is one forward pass of the same rows
     p, v = client(server_of("selfplay.fixed_batch=false", "selfplay.max_batch=64")).infer(obs, mask)
-    ref_p, ref_v = forward(net, cpu, obs, mask)
+    ref_p, ref_v = forward(obs, mask)
     assert p.tobytes() == ref_p.tobytes() and v.tobytes() == ref_v.tobytes()
     assert p.dtype == np.float32 and v.dtype == np.float64 and p.shape == (40, TTT.num_actions)
     # padded to max_batch = 16: passes of rows 0-15, 16-31, 32-39 + 8 zero rows
@@ -111,8 +111,8 @@ def test_server_returns_exactly_what_a_direct_forward_pass_returns(server_of, we
     p, v = client(server).infer(obs, mask)
     pad_o = np.concatenate([obs[32:], np.zeros((8, *obs.shape[1:]), np.float32)])
     pad_m = np.concatenate([mask[32:], np.zeros((8, mask.shape[1]), bool)])
-    parts = [forward(net, cpu, obs[:16], mask[:16]), forward(net, cpu, obs[16:32], mask[16:32])]
-    last = forward(net, cpu, pad_o, pad_m)
+    parts = [forward(obs[:16], mask[:16]), forward(obs[16:32], mask[16:32])]
+    last = forward(pad_o, pad_m)
     ref_p = np.concatenate([parts[0][0], parts[1][0], last[0][:8]])
     ref_v = np.concatenate([parts[0][1], parts[1][1], last[1][:8]])
     assert p.tobytes() == ref_p.tobytes() and v.tobytes() == ref_v.tobytes()

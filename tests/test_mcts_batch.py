@@ -1,11 +1,11 @@
-"""search_batch: one evaluator call per round, results equal to sequential search, virtual loss."""
+"""search_batch and SearchQueue: one evaluator call per round, results equal to sequential search, virtual loss."""
 
 import pytest
 from mcts_testgames import DiceGame, HashEvaluator, check_visit_invariants
 
 import games
 from games import apply_all
-from mcts import MCTSConfig, UniformEvaluator, render, search, search_batch
+from mcts import MCTSConfig, SearchQueue, UniformEvaluator, render, search, search_batch
 
 
 def positions():
@@ -118,3 +118,43 @@ def test_batched_uct_with_a_values_only_evaluator_equals_sequential():
     batched = search_batch(states, UniformEvaluator(), config, seeds=range(len(states)))
     for i, (state, b) in enumerate(zip(states, batched, strict=True)):
         assert same_trees(b, search(state, UniformEvaluator(), config, seed=i))
+
+
+def test_trees_with_their_own_configs_each_equal_their_sequential_search():
+    states = positions()
+    full = MCTSConfig(num_simulations=120, selection="puct", dirichlet_epsilon=0.25, dirichlet_alpha=0.5)
+    fast = MCTSConfig(num_simulations=15, selection="puct")
+    configs = [full if i % 3 == 0 else fast for i in range(len(states))]
+    evaluator = HashEvaluator()
+    batched = search_batch(states, evaluator, configs, seeds=range(len(states)))
+    for state, config, seed, b in zip(states, configs, range(len(states)), batched, strict=True):
+        s = search(state, HashEvaluator(), config, seed=seed)
+        assert b.simulations == config.num_simulations and same_trees(b, s)
+    # every tree in the first 15 rounds' calls, then only the two full searches
+    assert evaluator.batch_sizes[0] == len(states) and evaluator.batch_sizes[-1] <= 2
+    with pytest.raises(ValueError, match="selection"):
+        search_batch(states[:2], HashEvaluator(), [full, MCTSConfig(num_simulations=5, selection="uct")])
+
+
+def test_queue_searches_started_in_later_rounds_equal_their_sequential_search():
+    states = positions()
+    config = MCTSConfig(num_simulations=40, selection="puct", c_base=50.0, fpu="parent", fpu_reduction=0.1)
+    evaluator = HashEvaluator()
+    queue = SearchQueue(evaluator)
+    finished: dict[int, object] = {}
+    queue.start(0, states[0], config, seed=0)
+    rounds = 0
+    while queue or len(finished) < len(states):
+        if rounds % 5 == 0 and 0 < rounds // 5 < len(states):  # a new search every 5 rounds, while others run
+            queue.start(rounds // 5, states[rounds // 5], config, seed=rounds // 5)
+        for key, result in queue.step():
+            finished[key] = result
+        rounds += 1
+        assert rounds < 1000
+    for k, state in enumerate(states):
+        assert same_trees(finished[k], search(state, HashEvaluator(), config, seed=k))
+    # while several searches overlapped, their leaves shared calls
+    assert max(evaluator.batch_sizes) > 1 and sum(evaluator.batch_sizes) <= 40 * len(states)
+    with pytest.raises(ValueError, match="still running"):
+        queue.start(1, states[1], config)
+        queue.start(1, states[1], config)

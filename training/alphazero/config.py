@@ -83,6 +83,9 @@ class SelfPlayConfig:
     opening_starts: float = 0.0
     """fraction of self-play games that start from a random opening of the game's book (checkers: the 3-move
     ballots), the book's moves played without search or samples; 0: every game from the initial position"""
+    precision: str = "fp32"
+    """network arithmetic in self-play on the CPU: fp32, bf16 (batches of 8+ positions in bfloat16: ~2-4x faster
+    on CPUs with AMX or AVX-512 BF16, slower elsewhere), or auto (bf16 where the CPU has it)"""
     cache_size: int = 200_000
     """network evaluations cached by position key within one iteration (0: no cache)"""
     inference: str = "auto"
@@ -193,6 +196,10 @@ class AlphaZeroConfig:
             (
                 self.selfplay.inference in INFERENCE,
                 f"selfplay.inference must be one of {', '.join(INFERENCE)}, got {self.selfplay.inference!r}",
+            ),
+            (
+                self.selfplay.precision in ("fp32", "bf16", "auto"),
+                f"selfplay.precision must be fp32, bf16 or auto, got {self.selfplay.precision!r}",
             ),
             (self.selfplay.max_batch >= 1, "selfplay.max_batch must be >= 1"),
             (self.selfplay.max_wait_ms >= 0, "selfplay.max_wait_ms must be >= 0"),

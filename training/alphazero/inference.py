@@ -43,7 +43,7 @@ import torch
 
 import games
 from training.alphazero.config import AlphaZeroConfig, NetConfig
-from training.alphazero.net import CachedEvaluator, forward, load_numpy_state, make_net, resolve_device
+from training.alphazero.net import CachedEvaluator, InferenceNet, load_numpy_state, make_net, resolve_device
 from training.threads import torch_threads
 
 SERVER_LOST = "the self-play inference server stopped ({error}); rerun with --resume (finished iterations are kept)"
@@ -116,10 +116,14 @@ class ServerStats:
 class Model:
     """The server's network on its device, run on batches of requests (obs [n, *shape], mask [n, A])."""
 
-    def __init__(self, game_name: str, net: dict[str, Any], device: str, max_batch: int, fixed_batch: bool):
+    def __init__(
+        self, game_name: str, net: dict[str, Any], device: str, max_batch: int, fixed_batch: bool, precision: str
+    ):
         game = games.make(game_name)
         self.device = torch.device(resolve_device(device))
         self.net = make_net(game, NetConfig(**net)).to(self.device).eval()
+        self.precision = precision
+        self.inference = InferenceNet(self.net, str(self.device), precision)
         self.max_batch, self.fixed_batch = max_batch, fixed_batch
         self.stats = ServerStats()
         self.loaded = time.perf_counter()
@@ -128,6 +132,7 @@ class Model:
         """New weights (a new iteration); the counters start again."""
         load_numpy_state(self.net, weights)  # copied onto the device
         self.net.eval()
+        self.inference = InferenceNet(self.net, str(self.device), self.precision)
         self.stats = ServerStats()
         self.loaded = time.perf_counter()
 
@@ -145,7 +150,7 @@ class Model:
                 o = np.concatenate([o, np.zeros((b - rows, *o.shape[1:]), o.dtype)])
                 m = np.concatenate([m, np.zeros((b - rows, m.shape[1]), m.dtype)])
                 self.stats.padded += b - rows
-            p, v = forward(self.net, self.device, o, m)
+            p, v = self.inference(o, m)
             priors.append(p[:rows])
             values.append(v[:rows])
             self.stats.passes += 1
@@ -168,7 +173,7 @@ class Model:
 def model_args(game: games.Game, cfg: AlphaZeroConfig, device: str) -> tuple:
     """The picklable arguments of `Model` for a run."""
     sp = cfg.selfplay
-    return (game.name, asdict(cfg.net), device, sp.max_batch, sp.fixed_batch)
+    return (game.name, asdict(cfg.net), device, sp.max_batch, sp.fixed_batch, sp.precision)
 
 
 # --- workers' side ----------------------------------------------------------------------------------

@@ -4,18 +4,23 @@ Planes [C, H, W] (tic-tac-toe, checkers): 3x3 conv stem, then `blocks` residual 
 (conv-BN-ReLU-conv-BN, skip, ReLU). Flat vectors [D] (backgammon): the same tower with linear
 layers. Heads: policy logits over `game.num_actions` (illegal actions masked before the
 softmax), value tanh in [-1, 1] (expected payoff / `game.max_payoff`, from the mover's view).
-`NetEvaluator` is the `mcts` evaluator protocol over such a network.
+`NetEvaluator` is the `mcts` evaluator protocol over such a network, run through an `InferenceNet`:
+a copy with batch norm folded into the layers before it, channels-last planes, and optionally
+bfloat16 arithmetic on CPUs that multiply it in hardware (AMX, AVX-512 BF16).
 """
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
+from torch.nn.utils.fusion import fuse_conv_bn_eval, fuse_linear_bn_eval
 
 from games import Game, State
 from training.alphazero.config import NetConfig
@@ -182,16 +187,121 @@ class CachedEvaluator:
 
 
 class NetEvaluator(CachedEvaluator):
-    """The mcts evaluator over a PolicyValueNet in this process (the net must already be on `device`)."""
+    """The mcts evaluator over a PolicyValueNet in this process (the net must already be on `device`).
 
-    def __init__(self, net: PolicyValueNet, device: str = "cpu", cache_size: int = 0):
+    It evaluates through an `InferenceNet` made here: load new weights into a new evaluator.
+    """
+
+    def __init__(self, net: PolicyValueNet, device: str = "cpu", cache_size: int = 0, precision: str = "fp32"):
         super().__init__(cache_size)
         self.net = net.eval()
         self.device = torch.device(device)
+        self.inference = InferenceNet(net, device, precision)
 
     def infer(self, obs: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The network on encoded states: (softmax priors [N, A], values [N])."""
-        return forward(self.net, self.device, obs, mask)
+        return self.inference(obs, mask)
+
+
+PRECISIONS = ("fp32", "bf16", "auto")
+
+
+def bf16_is_fast() -> bool:
+    """Whether this CPU multiplies bfloat16 in hardware (AMX tiles or AVX-512 BF16), so bf16 inference pays."""
+    cpu = torch.cpu
+    checks = ("_is_amx_tile_supported", "_is_avx512_bf16_supported")
+    return any(bool(getattr(cpu, name, lambda: False)()) for name in checks)
+
+
+def fold_batch_norm(net: PolicyValueNet) -> PolicyValueNet:
+    """A copy of `net` (in eval mode) whose batch norms are folded into the convolution or linear layer before them.
+
+    The same function up to rounding: y = gamma * (Wx - mean) / sqrt(var + eps) + beta is one layer
+    with scaled weights and a bias, so inference skips a pass over every activation.
+    """
+    folded = copy.deepcopy(net).eval()
+    for module in folded.modules():
+        if isinstance(module, ConvBlock):
+            module.conv1, module.bn1 = fuse_conv_bn_eval(module.conv1, module.bn1), nn.Identity()
+            module.conv2, module.bn2 = fuse_conv_bn_eval(module.conv2, module.bn2), nn.Identity()
+        elif isinstance(module, LinearBlock):
+            module.fc1, module.bn1 = fuse_linear_bn_eval(module.fc1, module.bn1), nn.Identity()
+            module.fc2, module.bn2 = fuse_linear_bn_eval(module.fc2, module.bn2), nn.Identity()
+        elif isinstance(module, nn.Sequential):
+            layers = list(module)
+            for i in range(len(layers) - 1):
+                layer, bn = layers[i], layers[i + 1]
+                if isinstance(layer, nn.Conv2d) and isinstance(bn, nn.BatchNorm2d):
+                    module[i], module[i + 1] = fuse_conv_bn_eval(layer, bn), nn.Identity()
+                elif isinstance(layer, nn.Linear) and isinstance(bn, nn.BatchNorm1d):
+                    module[i], module[i + 1] = fuse_linear_bn_eval(layer, bn), nn.Identity()
+    return folded
+
+
+class InferenceNet:
+    """`net` prepared for inference: (obs [N, *shape], mask [N, A]) -> (priors [N, A] float32, values [N] float64).
+
+    A snapshot of the weights (make a new one after training): batch norm folded (`fold_batch_norm`);
+    for planes, channels-last order (the layout oneDNN's CPU convolutions run fastest on) and the
+    tower run as plain functional calls (a module call's bookkeeping costs about as much as a small
+    convolution); with precision "bf16" (or "auto" on a CPU where `bf16_is_fast`) batches of at least
+    `bf16_min_batch` positions run in bfloat16 on the CPU: about 8 significant bits, priors and values
+    within ~1 % (the tests bound it). Smaller batches stay float32, where bf16's format changes cost
+    more than they save.
+    """
+
+    def __init__(self, net: PolicyValueNet, device: str = "cpu", precision: str = "fp32", bf16_min_batch: int = 8):
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision {precision!r}: expected one of {', '.join(PRECISIONS)}")
+        self.device = torch.device(device)
+        self.planes = len(net.observation_shape) == 3
+        folded = fold_batch_norm(net).to(self.device)
+        use_bf16 = self.device.type == "cpu" and (precision == "bf16" or (precision == "auto" and bf16_is_fast()))
+        self.fp32 = self._prepare(folded)
+        self.bf16 = self._prepare(copy.deepcopy(folded).to(torch.bfloat16)) if use_bf16 else None
+        self.bf16_min_batch = bf16_min_batch
+
+    def _prepare(self, folded: PolicyValueNet) -> Any:
+        """The folded net itself (flat vectors), or its tower's tensors in channels-last order (planes)."""
+        if not self.planes:
+            return folded
+
+        def conv(c: nn.Conv2d) -> tuple[torch.Tensor, torch.Tensor]:
+            return c.weight.detach().contiguous(memory_format=torch.channels_last), c.bias.detach()
+
+        def linear(fc: nn.Linear) -> tuple[torch.Tensor, torch.Tensor]:
+            return fc.weight.detach(), fc.bias.detach()
+
+        blocks = [(conv(b.conv1), conv(b.conv2)) for b in folded.tower]
+        ph, vh = folded.policy_head, folded.value_head
+        return conv(folded.stem[0]), blocks, conv(ph[0]), linear(ph[4]), conv(vh[0]), linear(vh[4]), linear(vh[6])
+
+    @staticmethod
+    def _planes(weights: Any, x: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """PolicyValueNet.forward on planes, folded: (masked logits [N, A], value [N])."""
+        stem, blocks, p_conv, p_fc, v_conv, v_fc1, v_fc2 = weights
+        x = F.relu_(F.conv2d(x, *stem, padding=1))  # [N, C, H, W]
+        for c1, c2 in blocks:
+            y = F.relu_(F.conv2d(x, *c1, padding=1))
+            x = F.relu_(F.conv2d(y, *c2, padding=1).add_(x))
+        logits = F.linear(F.relu_(F.conv2d(x, *p_conv)).flatten(1), *p_fc).masked_fill_(~mask, MASKED)  # [N, A]
+        v = F.relu_(F.linear(F.relu_(F.conv2d(x, *v_conv)).flatten(1), *v_fc1))
+        return logits, torch.tanh(F.linear(v, *v_fc2)).squeeze(-1)
+
+    @torch.inference_mode()
+    def __call__(self, obs: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Softmax priors [N, A] float32 and values [N] float64, mover's view."""
+        x = torch.from_numpy(obs).to(self.device)
+        m = torch.from_numpy(mask).to(self.device)
+        weights = self.fp32
+        if self.bf16 is not None and len(obs) >= self.bf16_min_batch:
+            weights, x = self.bf16, x.to(torch.bfloat16)
+        if self.planes:
+            logits, value = self._planes(weights, x.contiguous(memory_format=torch.channels_last), m)
+        else:
+            logits, value = weights(x, m)
+        priors = torch.softmax(logits.float(), dim=-1)
+        return priors.cpu().numpy(), value.float().cpu().double().numpy()  # mps has no float64
 
 
 @torch.inference_mode()

@@ -28,7 +28,7 @@ import torch
 import games
 from games import State
 from games.base import sample_outcome
-from mcts import MCTSConfig, SearchResult, Tree, search_batch
+from mcts import MCTSConfig, SearchQueue, Tree
 from training.alphazero.config import AlphaZeroConfig
 from training.alphazero.inference import ServerEvaluator, ServerStats, start_server
 from training.alphazero.net import (
@@ -97,6 +97,7 @@ class Stats:
     net_seconds: float = 0.0
     encode_seconds: float = 0.0
     evaluations: int = 0
+    net_calls: int = 0  # network calls (the positions of one call are one batch)
     game_length_sum: int = 0
     server: ServerStats | None = None  # the inference server's counters (set once per iteration, not summed)
 
@@ -130,6 +131,7 @@ class Stats:
             "share_encode": self.encode_seconds / total,
             "share_tree_engine": tree / total,
             "evaluations": self.evaluations,
+            "mean_batch": self.evaluations / max(self.net_calls, 1),
         }
         if self.server is not None:
             summary.update(self.server.as_dict())
@@ -149,6 +151,7 @@ class Slot:
         default_factory=list
     )  # obs, pi, legal, player, v
     would_resign: list[bool] = field(default_factory=lambda: [False, False])
+    full: bool = True  # whether the running search is a full one (its result becomes a sample)
 
 
 def search_config(cfg: AlphaZeroConfig, sims: int, noise: bool = True) -> MCTSConfig:
@@ -196,12 +199,12 @@ def play_games(
     if isinstance(net, CachedEvaluator):
         evaluator = net
     else:
-        evaluator = NetEvaluator(net, str(next(net.parameters()).device), cache_size=sp.cache_size)
+        device = str(next(net.parameters()).device)
+        evaluator = NetEvaluator(net, device, cache_size=sp.cache_size, precision=sp.precision)
     full = search_config(cfg, m.sims)
     fast = search_config(cfg, m.fast_sims, noise=False) if m.fast_sims > 0 else None
     stats = Stats()
     parts: list[Samples] = []
-    slots: list[Slot] = []
     started = 0
     t_start = time.perf_counter()
 
@@ -247,56 +250,48 @@ def play_games(
         if on_game is not None:
             on_game()
 
+    queue = SearchQueue(evaluator)
+    slots: dict[int, Slot] = {}  # the games in progress, by the key of their search in the queue
+
+    def next_search(key: int, slot: Slot) -> None:
+        """Pass chance nodes (dice) and forced moves, then start the slot's next search, or end its game."""
+        while not slot.state.is_terminal():
+            if slot.state.is_chance():
+                action = sample_outcome(slot.state, slot.rng)
+            else:
+                legal = slot.state.legal_actions()
+                if len(legal) > 1:
+                    break
+                action = legal[0]
+                slot.decisions += 1
+                stats.decisions += 1
+            slot.tree = slot.tree.advance(action) if slot.tree is not None else None
+            slot.state = slot.state.apply(action)
+        if slot.state.is_terminal():
+            finish(slot, slot.state.returns(), "played")
+        elif sp.max_decisions and slot.decisions >= sp.max_decisions:
+            finish(slot, (0.0, 0.0), "adjudicated")
+        else:
+            # Playout-cap randomisation: a fast search (no sample) or a full one.
+            slot.full = fast is None or slot.rng.random() < m.full_search_prob
+            config = full if slot.full or fast is None else fast
+            tree = slot.tree if m.reuse_tree else None
+            queue.start(key, slot.state, config, seed=slot.rng.getrandbits(63), tree=tree)
+            slots[key] = slot
+
+    # A game's next search starts in the round its last one ended, so every network call holds a leaf
+    # of every game in progress, whatever their simulation counts (full, fast) and game lengths.
     while started < n_games or slots:
         while len(slots) < sp.parallel_games and started < n_games:
-            slots.append(new_slot())
+            next_search(started, new_slot())
             started += 1
-        # Pass chance nodes (dice) and forced moves without searching; end finished games.
-        ready: list[Slot] = []
-        for slot in slots:
-            while not slot.state.is_terminal():
-                if slot.state.is_chance():
-                    action = sample_outcome(slot.state, slot.rng)
-                else:
-                    legal = slot.state.legal_actions()
-                    if len(legal) > 1:
-                        break
-                    action = legal[0]
-                    slot.decisions += 1
-                    stats.decisions += 1
-                slot.tree = slot.tree.advance(action) if slot.tree is not None else None
-                slot.state = slot.state.apply(action)
-            if slot.state.is_terminal():
-                finish(slot, slot.state.returns(), "played")
-            elif sp.max_decisions and slot.decisions >= sp.max_decisions:
-                finish(slot, (0.0, 0.0), "adjudicated")
-            else:
-                ready.append(slot)
-        slots = ready
-        if not slots:
+        if not queue:
             continue
-        # Playout-cap randomisation: a fast search (no sample) or a full one.
-        is_full = [fast is None or s.rng.random() < m.full_search_prob for s in slots]
-        results: list[SearchResult | None] = [None] * len(slots)
-        for config, want in ((full, True), (fast, False)):
-            idx = [i for i, f in enumerate(is_full) if f == want]
-            if config is None or not idx:
-                continue
-            found = search_batch(
-                [slots[i].state for i in idx],
-                evaluator,
-                config,
-                seeds=[slots[i].rng.getrandbits(63) for i in idx],
-                trees=[slots[i].tree if m.reuse_tree else None for i in idx],
-            )
-            for i, r in zip(idx, found, strict=True):
-                results[i] = r
-        still: list[Slot] = []
-        for slot, result, searched in zip(slots, results, is_full, strict=True):
-            assert result is not None
+        for key, result in queue.step():
+            slot = slots.pop(key)
             player = slot.state.current_player
             value = result.value  # mover's view
-            if searched:
+            if slot.full:
                 stats.searched += 1
                 if result.improved is None and result.pruned is None:
                     visits = result.visit_counts()  # [A]
@@ -320,12 +315,12 @@ def play_games(
             slot.state = slot.state.apply(action)
             slot.decisions += 1
             stats.decisions += 1
-            still.append(slot)
-        slots = still
+            next_search(key, slot)
     stats.seconds = time.perf_counter() - t_start
     stats.net_seconds = evaluator.net_seconds
     stats.encode_seconds = evaluator.encode_seconds
     stats.evaluations = evaluator.evaluated
+    stats.net_calls = evaluator.calls
     return Samples.concat(parts, game.observation_shape, game.num_actions), stats
 
 

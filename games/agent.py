@@ -47,6 +47,9 @@ class Evaluation:
     unit: str = "value"
     pv: tuple[int, ...] = ()  # the principal variation, where the agent searched
     turns: tuple[tuple[tuple[int, ...], float], ...] = ()  # complete turns with their scores, best first
+    # With a move-filtered search: the ply each of `turns` was valued at (the best's first; plays the filter
+    # dropped come after the searched ones, at the shallower ply they reached). Empty: all at one depth.
+    turn_plies: tuple[int, ...] = ()
     win_probability: float | None = None
     simulations: int | None = None  # MCTS: the simulations behind the scores
     depth: int | None = None  # alpha-beta: the depth searched

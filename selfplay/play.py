@@ -368,12 +368,13 @@ class PlaySession:
             self.cube_hint(agent, info)
             return
         if info is not None and info.turns:
-            ranked: dict[str, float] = {}
-            for actions, score in info.turns:  # best first; one line per distinct move text
-                ranked.setdefault(self.state.turn_to_string(actions), score)
+            ranked: dict[str, tuple[float, str]] = {}
+            plies = info.turn_plies or (None,) * len(info.turns)
+            for (actions, score), ply in zip(info.turns, plies, strict=True):  # best first; one line per move text
+                ranked.setdefault(self.state.turn_to_string(actions), (score, "" if ply is None else f"  {ply}-ply"))
             self.say(f"hint ({info.unit}, best first):")
-            for i, (text, score) in enumerate(list(ranked.items())[:HINT_MOVES], 1):
-                self.say(f"  {i}. {text:<24} {score:+.3f}")
+            for i, (text, (score, depth)) in enumerate(list(ranked.items())[:HINT_MOVES], 1):
+                self.say(f"  {i}. {text:<24} {score:+.3f}{depth}")
             return
         state, actions = self.state, []
         evaluation = describe_evaluation(agent, state)

@@ -197,7 +197,16 @@ def test_backgammon_with_td_when_gnubg_is_absent(tmp_path, capsys):
     actions = random_actions(game, game.initial_state(), random.Random(2), 30)
     path = tmp_path / "bg.txt"
     path.write_text(game.record_text(actions))
-    args = ["analyze", str(path), "--agent", "td:builtin", "--luck-agent", "td:builtin", "--json", "--no-progress"]
+    args = [
+        "analyze",
+        str(path),
+        "--agent",
+        "td:builtin",
+        "--luck-agent",
+        "td:builtin,ply=0",
+        "--json",
+        "--no-progress",
+    ]
     assert main(args) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["moves"] and all(m["loss"] >= 0 for m in data["moves"])
@@ -297,7 +306,7 @@ def test_a_game_saved_by_play_is_analysed(tmp_path, capsys, name, agents, analys
     session.save(str(path))
     args = ["analyze", str(path), "--json", "--no-progress"] + (["--agent", analyser] if analyser else [])
     if name == "backgammon":
-        args += ["--luck-agent", "td:builtin"]
+        args += ["--luck-agent", "td:builtin,ply=0"]
     assert main(args) == 0
     data = json.loads(capsys.readouterr().out)
     turns = [(s, t) for s, t in split_turns(session.first_state, session.steps) if not s.is_chance()]
@@ -375,6 +384,8 @@ def test_a_saved_match_record_is_read_as_its_match_and_its_cube_decisions_scored
     path = tmp_path / "match.txt"
     path.write_text(game.record_text(actions, start=start))
     assert sniff_game(path.read_text()) == "backgammon,match=3"
-    assert main(["analyze", str(path), "--agent", "td:builtin", "--luck-agent", "td:builtin", "--no-progress"]) == 0
+    assert (
+        main(["analyze", str(path), "--agent", "td:builtin", "--luck-agent", "td:builtin,ply=0", "--no-progress"]) == 0
+    )
     out = capsys.readouterr().out
     assert re.search(r"\b2\s+O\s+double\b", out) and re.search(r"\b3\s+X\s+drop\b", out)

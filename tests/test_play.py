@@ -319,10 +319,14 @@ def test_backgammon_hint_lists_complete_plays_best_first_without_duplicates():
     s.run()
     lines = out.getvalue().split("hint (equity, best first):\n")[1].splitlines()
     ranked = [line.split() for line in lines if line.startswith("  ") and line.strip()[0].isdigit()]
-    plays = [" ".join(parts[1:-1]) for parts in ranked]
-    equities = [float(parts[-1]) for parts in ranked]
+    plays = [" ".join(parts[1:-2]) for parts in ranked]
+    equities = [float(parts[-2]) for parts in ranked]
+    plies = [int(parts[-1].removesuffix("-ply")) for parts in ranked]  # like gnubg's hint: each play's depth
     assert len(plays) == 8 and len(set(plays)) == 8  # no duplicates
-    assert equities == sorted(equities, reverse=True)
+    assert plies == sorted(plies, reverse=True) and plies[0] == 2  # the searched plays first (ply=2 by default)
+    for depth in set(plies):  # best first within each depth
+        tier = [e for e, p in zip(equities, plies, strict=True) if p == depth]
+        assert tier == sorted(tier, reverse=True)
     assert plays[0] == "8/5 6/5"  # the opening 3-1 makes the 5-point, as every strong player knows
     opening = games.make("backgammon").initial_state()
     after_roll = opening.apply(games.make("backgammon").roll_outcome(3, 1, opening=True))
@@ -378,11 +382,16 @@ def test_undo_goes_back_across_the_end_of_a_match_game():
 
 
 def test_watching_a_whole_match_game_after_game():
-    s, out = session([], game="backgammon,match=3", watch=["td:builtin", "pubeval"], seed=3)
+    # seed 11: O wins a doubled first game (0-2), so game 2 is the Crawford game; X wins it (1-2) and
+    # doubles at once in game 3, as the trailer should after the Crawford game; O takes and wins the match
+    s, out = session([], game="backgammon,match=3", watch=["td:builtin,ply=0", "pubeval"], seed=11)
     assert s.run() == 0
     text = out.getvalue()
-    assert "game 1 over: O (pubeval) wins 2 points (gammon)" in text
-    assert "game 2 begins — the Crawford game (no doubling)" in text  # O reached 2 of 3 first
-    assert "X (td:builtin): double  (no double " in text and "O (pubeval): take" in text
-    assert s.state.is_terminal() and max(s.state.score) >= 3
-    assert "game over: O (pubeval) wins" in text
+    assert "game 1 over: O (pubeval) wins 2 points (single)" in text
+    assert "O (pubeval) 2; game 2 begins — the Crawford game (no doubling)" in text  # O reached 2 of 3 first
+    crawford = text.split("the Crawford game")[1].split("game 2 over")[0]
+    assert "): double" not in crawford  # nobody may double in the Crawford game
+    post = text.split("X (td:builtin,ply=0) 1, O (pubeval) 2; game 3 begins")[1]
+    assert "X (td:builtin,ply=0): double  (no double " in post and "O (pubeval): take" in post
+    assert s.state.is_terminal() and s.state.score == (1, 4)
+    assert "game over: O (pubeval) wins (single game, cube 2, 2 points); O wins the match 4-1" in text

@@ -215,6 +215,7 @@ def test_one_ply_equity_on_backgammon_averages_the_21_rolls_of_the_best_reply():
     # X to play 6-1 at the start: every afterstate's 1-ply value is the 21-roll average of O's best
     # reply, computed here the slow way (one network call per reply)
     from training.td import afterstates, lookahead_equity
+    from training.td.lookahead import encode  # the network's own game's inputs (hand features, if it has them)
 
     game = games.make("backgammon")
     state = game.initial_state().apply(game.roll_outcome(6, 1, opening=True))
@@ -225,7 +226,7 @@ def test_one_ply_equity_on_backgammon_averages_the_21_rolls_of_the_best_reply():
         for outcome, p in turn.afterstate.chance_outcomes():
             node = turn.afterstate.apply(outcome)
             replies = [t.afterstate for t in afterstates(node)]
-            best = max(float(head.equity(net.forward_np(s.observation(1 - mover)[None])[-1])[0]) for s in replies)
+            best = max(float(head.equity(net.forward_np(encode([s], 1 - mover, net.encoder))[-1])[0]) for s in replies)
             expected -= p * best
         assert lookahead_equity(net, head, turn.afterstate, mover) == pytest.approx(expected, abs=1e-5)
 

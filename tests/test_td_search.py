@@ -100,3 +100,26 @@ def test_an_exported_network_carries_its_play_defaults(tmp_path):
     with pytest.raises(AgentSpecError, match="option exact='maybe' is not a boolean"):
         export_network(BUILTIN, tmp_path / "bad.pt", BG, "exact=maybe")
     assert not (tmp_path / "bad.pt").exists()
+
+
+def test_evaluate_ranks_every_play_searched_first_and_values_a_dropped_play_at_its_ply():
+    # X to play 3-1 at the start with ply 2, filter 3 then 2 within 1.0: the two finalists at 2-ply first,
+    # the third 0-ply survivor at 1-ply, the rest at 0-ply; a dropped play's afterstate, asked before the
+    # dice, is valued at 2-ply for the player about to roll (the analysis's played move)
+    agent = make_agent("td:builtin,ply=2,top=3,within=10,top1=2,within1=1.0,exact=false", BG)
+    net, head = agent.net, agent.head
+    state = BG.initial_state().apply(BG.roll_outcome(3, 1, opening=True))
+    mover = state.current_player
+    ev = agent.evaluate(state)
+    ts = afterstates(state)
+    assert len(ev.turns) == len(ts) and len(ev.turn_plies) == len(ts)
+    assert ev.turn_plies[:3] == (2, 2, 1) and set(ev.turn_plies[3:]) == {0}
+    by_actions = {tuple(t.actions): t.afterstate for t in ts}
+    for (actions, value), ply in zip(ev.turns, ev.turn_plies, strict=True):
+        after = by_actions[actions]
+        depth = {0: _zero_ply, 1: lookahead_equity, 2: two_ply}[ply]
+        assert value == pytest.approx(depth(net, head, after, mover), abs=1e-6)  # float32 network rows
+    assert ev.value == ev.turns[0][1] == max(v for v, p in zip((v for _, v in ev.turns), ev.turn_plies) if p == 2)
+    dropped = by_actions[ev.turns[-1][0]]
+    before_dice = agent.evaluate(dropped)
+    assert before_dice.value == pytest.approx(-two_ply(net, head, dropped, mover), abs=1e-9)

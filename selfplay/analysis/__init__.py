@@ -28,7 +28,7 @@ DEFAULT_AGENTS: dict[str, tuple[str, ...]] = {
     "checkers": ("alphabeta:depth=8",),
     "backgammon": ("gnubg:ply=2", "td:builtin,ply=1"),  # gnubg where installed
 }
-DEFAULT_LUCK_AGENTS: tuple[str, ...] = ("gnubg:ply=0", "td:builtin")  # gnubg's luck analysis is 0-ply
+DEFAULT_LUCK_AGENTS: tuple[str, ...] = ("gnubg:ply=0", "td:builtin,ply=0")  # gnubg's luck analysis is 0-ply
 
 
 def default_agent_specs(game_name: str, luck: bool = False) -> tuple[str, ...]:

@@ -19,6 +19,7 @@ is 0-ply too).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -77,11 +78,18 @@ def check_evaluates(agent: Agent) -> None:
 
 
 def score_turns(
-    agent: Agent, state: State, candidates: Sequence[games.Turn], ev: Evaluation | None | bool = False
+    agent: Agent,
+    state: State,
+    candidates: Sequence[games.Turn],
+    ev: Evaluation | None | bool = False,
+    needed: set | None = None,
 ) -> list[float]:
     """Each candidate turn's value for the mover of `state`, in payoff units (see the module docstring).
 
     `ev` is the agent's evaluation of `state` when the caller has it already (False: ask for it).
+    With `needed` (afterstate keys), candidates the agent's evaluation left out (a search's move
+    filter pruned them) are valued only if needed — the played move, as gnubg's analysis does —
+    and the others are -inf; without it (or when the evaluation ranks no turns) every one is valued.
     """
     mover = state.current_player
     if ev is False:
@@ -90,8 +98,11 @@ def score_turns(
         raise AnalysisError(f"agent {agent.name!r} gives no value for the position {state.key()!r}")
     scored: dict[Any, float] = {}
     if ev.unit in VALUE_UNITS:
-        for actions, score in ev.turns:
-            scored.setdefault(apply_all(state, actions).key(), float(score))
+        plies = ev.turn_plies or (0,) * len(ev.turns)
+        for (actions, score), ply in zip(ev.turns, plies, strict=True):
+            if ply == plies[0]:  # values of one depth only: the filter's dropped plays are valued like any other
+                scored.setdefault(apply_all(state, actions).key(), float(score))
+    lazy = needed is not None and bool(scored)
     values = []
     for t in candidates:
         after = t.afterstate
@@ -100,6 +111,10 @@ def score_turns(
             values.append(scored[k])
         elif after.is_terminal():
             values.append(float(after.returns()[mover]))
+        elif lazy and k not in needed:  # type: ignore[operator]
+            values.append(-math.inf)  # pruned by the agent's search and not played: worse than its best
+        elif after.is_chance() and (e := agent.evaluate(after)) is not None and e.value is not None:
+            values.append(-float(e.value))  # the value for the player about to roll: the mover's opponent
         elif after.is_chance():
             raise AnalysisError(
                 f"agent {agent.name!r} gave no value for the play {state.turn_to_string(t.actions)!r} and cannot"
@@ -132,7 +147,7 @@ def roll_luck(agent: Agent, chance: State, outcome: int) -> tuple[int, float]:
         if s.is_terminal():
             v = float(s.returns()[roller])
         else:
-            v = max(score_turns(agent, s, games.turns(s, distinct=True), next(evs)))
+            v = max(score_turns(agent, s, games.turns(s, distinct=True), next(evs), needed=set()))
             if s.current_player != roller:
                 v = -v
         total += p * v
@@ -273,7 +288,7 @@ def analyse(
                 continue
             values = cube_values
         else:
-            values = score_turns(agent, turn_start, candidates)
+            values = score_turns(agent, turn_start, candidates, needed={final.key()})
         if first:  # the curve starts at the first decision (after the opening roll, as gnubg's does)
             out.start_value0 = in_unit(game, max(values) if mover == 0 else -max(values))
             first = False

@@ -35,7 +35,7 @@ from training.td.cube import cube_analysis
 from training.td.heads import Head
 from training.td.lookahead import best_index
 from training.td.network import TDNetwork
-from training.td.search import MoveFilter, search_equities
+from training.td.search import MoveFilter, afterstate_equity, search_equities, search_plies
 from training.threads import single_threaded
 
 
@@ -91,8 +91,15 @@ class TDAgent(TurnAgent):
         """The best play's equity for the mover, and the plays it looked at ranked by equity (as it plays: ply, top).
 
         At a cube decision: the cube analysis (Evaluation.cube, for the player on roll) and the
-        value of the right cube action for the player deciding.
+        value of the right cube action for the player deciding. Before the dice (an afterstate, as the
+        analysis asks for a play the search pruned): the value at the agent's ply for the player about
+        to roll, the same number the search gives the play when it keeps it.
         """
+        if state.is_chance():
+            roller = getattr(state, "turn", None)
+            if roller not in (0, 1):
+                return None
+            return Evaluation(-afterstate_equity(self.net, self.head, state, 1 - roller, self.ply), unit="equity")
         if is_cube_decision(state):
             a = cube_analysis(self.net, self.head, state)
             word = decision_word(state, a)
@@ -100,11 +107,17 @@ class TDAgent(TurnAgent):
                 mover_value(state, a), unit="equity", cube=a.as_dict(), cube_units=a.units, cube_decision=a.decision,
                 top=((cube_action_named(state, word), mover_value(state, a)),),
             )  # fmt: skip
-        ts, eq = self.equities(state)
-        order = [i for i in np.argsort(-eq, kind="stable") if np.isfinite(eq[i])]
+        ts, eq, plies, final = search_plies(self.net, self.head, state, self.ply, self.move_filter)
+        # The searched plays first (best first), then those the filter dropped, deepest ply first.
+        order = sorted(range(len(ts)), key=lambda i: (not final[i], -plies[i], -eq[i], i))
+        best = order[0]
+        if plies[best] < self.ply:  # the 1-ply filter decided: value the choice at the agent's ply, as any play
+            eq[best] = afterstate_equity(self.net, self.head, ts[best].afterstate, state.current_player, self.ply)
+            plies[best] = self.ply
         top = tuple((ts[i].actions[0], float(eq[i])) for i in order[:10])
         turns = tuple((tuple(ts[i].actions), float(eq[i])) for i in order)
-        return Evaluation(float(eq[order[0]]), top, unit="equity", turns=turns)
+        turn_plies = tuple(int(plies[i]) for i in order) if self.ply else ()
+        return Evaluation(float(eq[best]), top, unit="equity", turns=turns, turn_plies=turn_plies)
 
 
 CUBE_POLICIES = ("janowski", "none")

@@ -129,7 +129,8 @@ def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults:
     defaults = parse_play_defaults(play_defaults, game)
     net, _, cfg, payload = load_checkpoint(src, game)
     steps, turns = int(payload["step"]), int(payload["extra"].get("turns", 0))
-    return save_checkpoint(dest, game, net, cfg, steps, turns, slim=True, play_defaults=defaults)
+    trained = net.encoder or game  # its own game's options (features), whatever game it is exported for
+    return save_checkpoint(dest, trained, net, cfg, steps, turns, slim=True, play_defaults=defaults)
 
 
 def restore_run(

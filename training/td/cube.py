@@ -42,7 +42,10 @@ def roller_chance_node(state: State) -> State:
 
 
 def preroll_outputs(net: TDNetwork, head: Head, state: State) -> np.ndarray:
-    """The roller's mean outputs [n] over the 21 rolls, each roll's best 0-ply play (its own view)."""
+    """The roller's mean outputs [n] over the 21 rolls, each roll's best 0-ply play (its own view).
+
+    Finished games count exactly, and with `net.exact` (the agent's exact=true) so do bear-off races.
+    """
     chance = roller_chance_node(state)
     roller = chance.turn
     rolls, rows, exact = [], [], []  # per roll: (p, first row, end row); afterstates; exact targets by row
@@ -51,7 +54,12 @@ def preroll_outputs(net: TDNetwork, head: Head, state: State) -> np.ndarray:
         rolls.append((p, len(rows), len(rows) + len(ts)))
         for t in ts:
             payoff = game_over_payoff(t.afterstate, roller)
-            exact.append(None if payoff is None else head.target(payoff))
+            if payoff is not None:
+                exact.append(head.target(payoff))
+            elif net.exact and (value := t.afterstate.game.exact_value(t.afterstate, roller)) is not None:
+                exact.append(head.gammonless_target(value))  # the bear-off database, as in the search
+            else:
+                exact.append(None)
             rows.append(t.afterstate)
     v = outputs(forward(net, rows, roller)).astype(np.float64)  # [R, n]
     for i, target in enumerate(exact):

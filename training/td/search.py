@@ -83,25 +83,50 @@ def two_ply(net: TDNetwork, head: Head, after: State, mover: int) -> float:
     return total + (replies_equity(net, head, deeper, mover) if deeper else 0.0)
 
 
+def search_plies(
+    net: TDNetwork, head: Head, state: State, ply: int, move_filter: MoveFilter
+) -> tuple[list[Turn], np.ndarray, np.ndarray, np.ndarray]:
+    """Every distinct play at `state`, its equity for the mover at the deepest ply it reached, that ply, the finalists.
+
+    (turns, equities [N], plies [N] int, final [N] bool): plays the filter dropped after 0-ply keep
+    their 0-ply value, those dropped after 1-ply their 1-ply value; `final` marks the plays the search
+    chose among (at ply 2 valued at 2-ply, or the lone 1-ply survivor when the 1-ply filter decided).
+    """
+    mover = state.current_player
+    ts = afterstates(state)
+    eq, _ = evaluate_afterstates(net, head, ts, mover)
+    plies = np.zeros(len(ts), dtype=np.int64)
+    final = np.ones(len(ts), dtype=bool)
+    if ply == 0 or len(ts) == 1:
+        return ts, eq, plies, final
+    kept = survivors(eq, move_filter.top, move_filter.within)
+    for i in kept:
+        eq[i], plies[i] = lookahead_equity(net, head, ts[i].afterstate, mover), 1
+    final[:] = plies == 1
+    if ply == 1 or len(kept) == 1:
+        return ts, eq, plies, final
+    finalists = survivors(np.where(final, eq, -np.inf), move_filter.top1, move_filter.within1)
+    final[:] = False
+    final[finalists] = True
+    if len(finalists) > 1:  # else the 1-ply filter has decided: no 2-ply search needed
+        for i in finalists:
+            eq[i], plies[i] = two_ply(net, head, ts[i].afterstate, mover), 2
+    return ts, eq, plies, final
+
+
 def search_equities(
     net: TDNetwork, head: Head, state: State, ply: int, move_filter: MoveFilter
 ) -> tuple[list[Turn], np.ndarray]:
     """Every distinct play at `state` and its equity for the mover at the deepest ply it reached (-inf: pruned)."""
-    mover = state.current_player
-    ts = afterstates(state)
-    eq, _ = evaluate_afterstates(net, head, ts, mover)
-    if ply == 0 or len(ts) == 1:
-        return ts, eq
-    kept = survivors(eq, move_filter.top, move_filter.within)
-    deep = np.full(len(ts), -np.inf)
-    for i in kept:
-        deep[i] = lookahead_equity(net, head, ts[i].afterstate, mover)
-    if ply == 1 or len(kept) == 1:
-        return ts, deep
-    finalists = survivors(deep, move_filter.top1, move_filter.within1)
-    if len(finalists) == 1:  # the 1-ply filter has decided: no 2-ply search needed
-        return ts, np.where(np.arange(len(ts)) == finalists[0], deep, -np.inf)
-    deeper = np.full(len(ts), -np.inf)
-    for i in finalists:
-        deeper[i] = two_ply(net, head, ts[i].afterstate, mover)
-    return ts, deeper
+    ts, eq, _, final = search_plies(net, head, state, ply, move_filter)
+    return ts, np.where(final, eq, -np.inf)
+
+
+def afterstate_equity(net: TDNetwork, head: Head, after: State, mover: int, ply: int) -> float:
+    """`mover`'s equity of one afterstate it made, at `ply` (0, 1 or 2): the value the search gives a finalist."""
+    if ply >= 2:
+        return two_ply(net, head, after, mover)
+    if ply == 1:
+        return lookahead_equity(net, head, after, mover)
+    eq, _ = evaluate_afterstates(net, head, [Turn((), after)], mover)
+    return float(eq[0])

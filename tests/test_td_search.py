@@ -119,7 +119,8 @@ def test_evaluate_ranks_every_play_searched_first_and_values_a_dropped_play_at_i
         after = by_actions[actions]
         depth = {0: _zero_ply, 1: lookahead_equity, 2: two_ply}[ply]
         assert value == pytest.approx(depth(net, head, after, mover), abs=1e-6)  # float32 network rows
-    assert ev.value == ev.turns[0][1] == max(v for v, p in zip((v for _, v in ev.turns), ev.turn_plies) if p == 2)
+    searched = [v for (_, v), p in zip(ev.turns, ev.turn_plies, strict=True) if p == 2]
+    assert ev.value == ev.turns[0][1] == max(searched)
     dropped = by_actions[ev.turns[-1][0]]
     before_dice = agent.evaluate(dropped)
     assert before_dice.value == pytest.approx(-two_ply(net, head, dropped, mover), abs=1e-9)

@@ -41,6 +41,13 @@ def test_plot_draws_alphazero_runs_by_iteration_with_score_elo_and_loss_panels(t
     assert (tmp_path / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_a_live_runs_half_written_last_row_is_left_out(tmp_path):
+    path = write(tmp_path, TD_ROWS)
+    with path.open("a") as f:
+        f.write('{"games": 99, "score"')  # the trainer is writing this row right now
+    assert [r["games"] for r in read_metrics(path)] == [r["games"] for r in TD_ROWS]
+
+
 def test_plot_draws_td_runs_by_games_and_takes_dotted_y(tmp_path):
     x, panels = choose_keys(read_metrics(write(tmp_path, TD_ROWS)), None, None)
     assert x == "games" and panels == [("score", ["minimax_score", "random_score", "score"])]
@@ -60,7 +67,7 @@ def test_plot_out_is_the_file_written_and_a_folder_is_refused(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.png", "metrics.jsonl", "plots"]
 
 
-@pytest.mark.parametrize("text", ["not json\n", "[1, 2]\n", ""])
+@pytest.mark.parametrize("text", ["not json\n", "[1, 2]\n", "", 'not json\n{"games": 1}\n'])
 def test_plot_of_a_bad_metrics_file_is_one_line(tmp_path, capsys, text):
     (tmp_path / "metrics.jsonl").write_text(text)
     assert main(["plot", str(tmp_path)]) == 2

@@ -87,6 +87,17 @@ def test_rows_carry_cpu_s_on_from_the_last_row_kept_by_a_resume(tmp_path):
     assert resumed.read_metrics()[-1]["cpu_s"] == 7.0
 
 
+
+def test_a_half_written_last_row_is_not_read_and_a_resume_drops_it(tmp_path):
+    run = RunFolder(tmp_path / "run").open(resume=False)
+    run.metrics.write_text('{"games": 0, "cpu_s": 1.0}\n{"games": 10, "cpu_s": 100.0}\n{"games": 20, "cpu_')
+    assert [r["games"] for r in run.read_metrics()] == [0, 10]  # the run was killed while writing game 20's row
+    run.truncate_metrics("games", 10)
+    assert run.metrics.read_text() == '{"games": 0, "cpu_s": 1.0}\n{"games": 10, "cpu_s": 100.0}\n'
+    run.metrics.write_text('{"games": 0}\nnot json\n{"games": 10}\n')  # damage before the end is an error
+    with pytest.raises(ValueError, match=r"metrics.jsonl: line 2 is not a JSON row \('not json'\)"):
+        run.read_metrics()
+
 AZ_SETS = ["iterations=2", "net.channels=8", "net.blocks=1", "net.value_hidden=8", "mcts.sims=4", "selfplay.games=6",
            "selfplay.workers=1", "selfplay.parallel_games=6", "train.batch_size=16", "train.buffer_size=500",
            "train.steps=5", "eval.games=0", "eval.best_games=0", "eval.minimax_check=false"]  # fmt: skip

@@ -192,13 +192,26 @@ class RunFolder:
             f.write(json.dumps(row) + "\n")
 
     def read_metrics(self) -> list[dict[str, Any]]:
-        """Every row of metrics.jsonl (none when there is no file)."""
-        if not self.metrics.is_file():
-            return []
-        return [json.loads(line) for line in self.metrics.read_text().splitlines() if line.strip()]
+        """Every row of metrics.jsonl (none when there is no file); a half-written last row is left out."""
+        return [row for _, row in self._metric_lines()]
 
     def truncate_metrics(self, key: str, done: int) -> None:
-        """Keep only the rows with row[key] <= done (a resumed run drops what it will redo)."""
+        """Keep only the rows with row[key] <= done (a resumed run drops what it will redo, and a half-written row)."""
         if self.metrics.is_file():
-            lines = [ln for ln in self.metrics.read_text().splitlines() if ln.strip() and json.loads(ln)[key] <= done]
-            atomic_write(self.metrics, "".join(ln + "\n" for ln in lines))
+            kept = [line for line, row in self._metric_lines() if row[key] <= done]
+            atomic_write(self.metrics, "".join(line + "\n" for line in kept))
+
+    def _metric_lines(self) -> list[tuple[str, dict[str, Any]]]:
+        """(line, row) for each row. A run killed while appending leaves its last line cut short: not data yet,
+        so it is skipped; a bad line before the last is a ValueError naming the file and the line."""
+        if not self.metrics.is_file():
+            return []
+        lines = [line for line in self.metrics.read_text().splitlines() if line.strip()]
+        out = []
+        for i, line in enumerate(lines):
+            try:
+                out.append((line, json.loads(line)))
+            except json.JSONDecodeError:
+                if i < len(lines) - 1:
+                    raise ValueError(f"{self.metrics}: line {i + 1} is not a JSON row ({line[:40]!r})") from None
+        return out

@@ -49,11 +49,15 @@ def read_metrics(path: Path) -> list[dict[str, float]]:
     if not path.is_file():
         raise ValueError(f"no metrics file at {path}")
     rows = []
-    for n, line in enumerate(path.read_text().splitlines(), 1):
+    lines = path.read_text().splitlines()
+    last = max((n for n, line in enumerate(lines, 1) if line.strip()), default=0)
+    for n, line in enumerate(lines, 1):
         if line.strip():
             try:
                 row = json.loads(line)
             except json.JSONDecodeError as e:
+                if n == last:  # a live run's row being written (or a killed run's cut-short one): not data yet
+                    break
                 raise ValueError(f"{path}:{n}: not JSON ({e.msg})") from None
             if not isinstance(row, dict):
                 raise ValueError(f"{path}:{n}: not a JSON object")

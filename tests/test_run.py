@@ -87,7 +87,6 @@ def test_rows_carry_cpu_s_on_from_the_last_row_kept_by_a_resume(tmp_path):
     assert resumed.read_metrics()[-1]["cpu_s"] == 7.0
 
 
-
 def test_a_half_written_last_row_is_not_read_and_a_resume_drops_it(tmp_path):
     run = RunFolder(tmp_path / "run").open(resume=False)
     run.metrics.write_text('{"games": 0, "cpu_s": 1.0}\n{"games": 10, "cpu_s": 100.0}\n{"games": 20, "cpu_')
@@ -97,6 +96,7 @@ def test_a_half_written_last_row_is_not_read_and_a_resume_drops_it(tmp_path):
     run.metrics.write_text('{"games": 0}\nnot json\n{"games": 10}\n')  # damage before the end is an error
     with pytest.raises(ValueError, match=r"metrics.jsonl: line 2 is not a JSON row \('not json'\)"):
         run.read_metrics()
+
 
 AZ_SETS = ["iterations=2", "net.channels=8", "net.blocks=1", "net.value_hidden=8", "mcts.sims=4", "selfplay.games=6",
            "selfplay.workers=1", "selfplay.parallel_games=6", "train.batch_size=16", "train.buffer_size=500",

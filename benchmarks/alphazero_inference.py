@@ -23,10 +23,24 @@ import numpy as np
 import torch
 
 import games
-from training import checkpoints
-from training.alphazero.config import AlphaZeroConfig
-from training.alphazero.net import InferenceNet, PolicyValueNet, encode, forward, make_net
+from training.alphazero.agent import load_network
+from training.alphazero.net import InferenceNet, PolicyValueNet, encode, forward
 from training.threads import torch_threads
+
+
+def random_positions(game: games.Game, n: int, seed: int, moves: tuple[int, int], choices: int = 1) -> list:
+    """n decision positions from seeded random playouts of moves[0]..moves[1] moves, each with >= `choices` moves."""
+    rng = random.Random(seed)
+    states = []
+    while len(states) < n:
+        s = game.initial_state()
+        for _ in range(rng.randint(*moves)):
+            if s.is_terminal() or s.is_chance():
+                break
+            s = s.apply(rng.choice(s.legal_actions()))
+        if not s.is_terminal() and not s.is_chance() and len(s.legal_actions()) >= choices:
+            states.append(s)
+    return states
 
 
 def onnx_runtime(net: PolicyValueNet, obs: np.ndarray, mask: np.ndarray):  # noqa: ANN201
@@ -66,27 +80,16 @@ def main() -> None:
     """Print the agreement with the eager network and the table of µs per position."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--checkpoint", required=True, help="an alphazero checkpoint")
+    p.add_argument("--game", default="checkers", help="its game (default checkers)")
     p.add_argument("--positions", type=int, default=2000)
     p.add_argument("--batches", default="1,4,10,16,32,64", help="batch sizes (comma-separated)")
     p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     torch_threads(1)
-    ckpt = checkpoints.load(args.checkpoint, kind="alphazero")
-    game = games.make(ckpt["game"])
-    net = make_net(game, AlphaZeroConfig.from_dict(ckpt["config"]).net)
-    net.load_state_dict(ckpt["model"])
-    net.eval()
-    rng = random.Random(args.seed)
-    states = []
-    while len(states) < args.positions:
-        s = game.initial_state()
-        for _ in range(rng.randint(0, 80)):
-            if s.is_terminal() or s.is_chance():
-                break
-            s = s.apply(rng.choice(s.legal_actions()))
-        if not s.is_terminal() and not s.is_chance():
-            states.append(s)
+    game = games.make(args.game)
+    net, _ = load_network(args.checkpoint, game)
+    states = random_positions(game, args.positions, args.seed, moves=(0, 80))
     obs, mask = encode(states)
     cpu = torch.device("cpu")
     variants = {

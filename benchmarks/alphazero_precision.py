@@ -13,15 +13,15 @@ noise every CPU batch already has).
 from __future__ import annotations
 
 import argparse
-import random
 
 import numpy as np
+from alphazero_inference import random_positions  # this folder's sibling (benchmarks run as scripts)
 
 import games
 from mcts import MCTSConfig, search_batch
-from training import checkpoints
+from training.alphazero.agent import load_network
 from training.alphazero.config import AlphaZeroConfig
-from training.alphazero.net import NetEvaluator, make_net
+from training.alphazero.net import NetEvaluator
 from training.threads import torch_threads
 
 
@@ -42,26 +42,16 @@ def main() -> None:
     """Print the two comparisons."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--checkpoint", required=True, help="an alphazero checkpoint")
+    p.add_argument("--game", default="checkers", help="its game (default checkers)")
     p.add_argument("--positions", type=int, default=256)
     p.add_argument("--sims", type=int, default=96)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     torch_threads(1)
-    ckpt = checkpoints.load(args.checkpoint, kind="alphazero")
+    game = games.make(args.game)
+    net, ckpt = load_network(args.checkpoint, game)
     cfg = AlphaZeroConfig.from_dict(ckpt["config"])
-    game = games.make(ckpt["game"])
-    net = make_net(game, cfg.net)
-    net.load_state_dict(ckpt["model"])
-    rng = random.Random(args.seed)
-    states = []
-    while len(states) < args.positions:
-        s = game.initial_state()
-        for _ in range(rng.randint(4, 60)):
-            if s.is_terminal() or s.is_chance():
-                break
-            s = s.apply(rng.choice(s.legal_actions()))
-        if not s.is_terminal() and not s.is_chance() and len(s.legal_actions()) > 1:
-            states.append(s)
+    states = random_positions(game, args.positions, args.seed, moves=(4, 60), choices=2)
     config = MCTSConfig(num_simulations=args.sims, selection="puct", c_puct=cfg.mcts.c_puct, dirichlet_epsilon=0.0)
     seeds = list(range(len(states)))
     fp32 = search_batch(states, NetEvaluator(net, precision="fp32"), config, seeds=seeds)

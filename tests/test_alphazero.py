@@ -228,6 +228,29 @@ def test_az_spec_errors(tmp_path):
         make_agent(f"az:{out / 'best.pt'},gumbel=1,k=0", game)
 
 
+def test_an_exported_network_carries_its_play_defaults(tmp_path):
+    from training.alphazero.agent import export_network
+
+    game = games.make("tictactoe")
+    out = tmp_path / "run"
+    train_run(tiny("tictactoe", "eval.games=0", "eval.best_games=0", "eval.baselines=[]"), out, progress=False)
+    dest = export_network(out / "checkpoints" / "iter-0001.pt", tmp_path / "net.pt", game, "sims=7,c=2.5")
+    agent = make_agent(f"az:{dest}", game, seed=0)
+    assert (agent.sims, agent.config.num_simulations, agent.config.c_puct) == (7, 7, 2.5)
+    assert make_agent(f"az:{dest},sims=0", game).config is None  # the spec wins
+    assert make_agent(f"az:{out / 'best.pt'}", game).sims == 100  # a run's checkpoint: the agent's default
+    shipped = torch.load(dest, weights_only=True)
+    assert "optimizer" not in shipped["extra"] and shipped["step"] == 1
+    source = torch.load(out / "checkpoints" / "iter-0001.pt", weights_only=True)["model"]
+    assert source.keys() == shipped["model"].keys()
+    assert all(torch.equal(source[k], shipped["model"][k]) for k in source)
+    with pytest.raises(AgentSpecError, match="has no option 'depth'"):
+        export_network(out / "best.pt", tmp_path / "bad.pt", game, "depth=2")
+    with pytest.raises(AgentSpecError, match="sims must be >= 0"):
+        export_network(out / "best.pt", tmp_path / "bad.pt", game, "sims=-1")
+    assert not (tmp_path / "bad.pt").exists()
+
+
 def test_gumbel_self_play_samples_improved_policies_and_the_agent_plays_it(tmp_path):
     game = games.make("tictactoe")
     sets = ["mcts.sims=12", "mcts.root_selection=gumbel", "mcts.gumbel_k=4", "selfplay.parallel_games=3",

@@ -115,3 +115,18 @@ def test_a_short_run_improves_against_random(tmp_path):
     trained = minimax_agreement(GAME, make_agent(f"az:{out / 'best.pt'},sims=0", GAME).evaluator.net).fraction
     print(f"argmax minimax-optimal: {untrained:.3f} untrained, {trained:.3f} trained")
     assert trained > untrained + 0.15, (untrained, trained)
+
+
+def test_export_writes_the_chosen_network_with_its_play_defaults(tmp_path, capsys):
+    out, pt = tmp_path / "run", tmp_path / "shipped.pt"
+    base = command(out)[3:] + ["--set", "iterations=1", "--set", "eval.games=0"]
+    assert main([*base, "--play-defaults", "sims=5"]) == 2  # without --export
+    assert "--export-from and --play-defaults need --export PT" in capsys.readouterr().err
+    assert main([*base, "--export", str(pt), "--play-defaults", "simz=5"]) == 2  # refused before training
+    assert "has no option 'simz'" in capsys.readouterr().err and not out.exists()
+    assert main([*base, "--export", str(pt), "--play-defaults", "sims=5"]) == 0
+    assert f"exported: {pt} (from {out / 'best.pt'})" in capsys.readouterr().out
+    assert checkpoints.load(pt)["extra"]["play_defaults"] == {"sims": 5}
+    first = out / "checkpoints" / "iter-0000.pt"
+    assert main([*base, "--resume", "--export", str(pt), "--export-from", str(first)]) == 0  # nothing left to train
+    assert checkpoints.load(pt)["step"] == 0 and checkpoints.load(pt)["extra"]["play_defaults"] == {}

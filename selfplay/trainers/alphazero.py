@@ -51,6 +51,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--device", choices=("cpu", "cuda", "mps"), default=None,
         help="training and self-play inference device (cpu if this machine lacks it)",
     )  # fmt: skip
+    p.add_argument(
+        "--export",
+        metavar="PT",
+        help="afterwards, write one network alone (no optimiser state) to PT, the shipped form",
+    )
+    p.add_argument(
+        "--export-from", metavar="CHECKPOINT", default=None,
+        help="with --export: the checkpoint to export (default OUT/best.pt), e.g. OUT/checkpoints/iter-0100.pt",
+    )  # fmt: skip
+    p.add_argument(
+        "--play-defaults", metavar="OPTIONS", default="",
+        help="with --export: az agent options the exported network plays with by default, e.g. sims=800",
+    )  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -101,12 +114,24 @@ def run(args: argparse.Namespace) -> int:
     from training.run import RunFolder
 
     RunFolder(args.out).check(args.resume)  # before anything is written
+    if (args.export_from or args.play_defaults) and not args.export:
+        raise ValueError("--export-from and --play-defaults need --export PT")
+    if args.export:
+        from training.alphazero.agent import parse_play_defaults
+
+        parse_play_defaults(args.play_defaults)  # a bad option fails before hours of training
     cfg = build_config(args)
     prepare_backend(cfg.backend, cfg.ray_address or None)
     t0 = time.perf_counter()
     evaluate = make_evaluator(cfg, args.out, progress=not args.no_progress)
     rows = train_run(cfg, args.out, resume=args.resume, progress=not args.no_progress, evaluate=evaluate)
     wall = time.perf_counter() - t0
+    if args.export:
+        from games import make
+        from training.alphazero.agent import export_network
+
+        src = args.export_from or Path(args.out) / "best.pt"
+        print(f"exported: {export_network(src, args.export, make(cfg.game), args.play_defaults)} (from {src})")
     print(
         f"{len(rows)} iterations in {wall:.1f} s; best network: az:{Path(args.out) / 'best.pt'},sims={cfg.eval.sims or cfg.mcts.sims}"
     )

@@ -1,4 +1,8 @@
-"""The `az:PATH,sims=N[,c=C,reuse=0|1]` agent: a trained network with PUCT search, or alone (sims=0)."""
+"""The `az:PATH,sims=N[,c=C,reuse=0|1]` agent: a trained network with PUCT search, or alone (sims=0).
+
+A checkpoint written by `export_network` carries `play_defaults` (the shipped network's search setting),
+which apply unless the spec names them.
+"""
 
 from __future__ import annotations
 
@@ -31,6 +35,30 @@ def load_network(path: str | Path, game: Game) -> tuple[Any, dict[str, Any]]:
     return net.eval(), ckpt
 
 
+def parse_play_defaults(text: str) -> dict[str, Any]:
+    """`"sims=800"` -> {"sims": 800}, checked as az agent options; AgentSpecError names a bad one."""
+    options = dict(part.split("=", 1) if "=" in part else (part, "") for part in text.split(",") if part.strip())
+    opts = check_options("az", "PATH", {k.strip(): v.strip() for k, v in options.items()}, OPTIONS, needs_arg=True)
+    for key in ("sims", "k"):
+        if opts.get(key, 1) < (0 if key == "sims" else 1):
+            raise AgentSpecError(f"agent 'az': {key} must be >= {0 if key == 'sims' else 1}, got {opts[key]}")
+    return opts
+
+
+def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults: str = "") -> Path:
+    """Write `src`'s network and config alone (no optimiser, no best-network copy): the shipped form.
+
+    `play_defaults` ("sims=800") are az agent options stored with it: `az:DEST` plays with them unless its
+    spec says otherwise (AgentSpecError, and nothing written, for options the agent does not take).
+    """
+    defaults = parse_play_defaults(play_defaults)
+    _, ckpt = load_network(src, game)  # checks kind, game and that the weights fit the config
+    return checkpoints.save(
+        dest, kind=KIND, game=game.name, model=ckpt["model"], config=ckpt["config"], step=int(ckpt["step"]),
+        encoding=int(ckpt.get("encoding", 1)), extra={"play_defaults": defaults, "source": str(src)},
+    )  # fmt: skip
+
+
 class AZAgent(Agent):
     """A trained network with PUCT search (`sims` > 0, most visited move) or alone (`sims=0`, its argmax)."""
 
@@ -60,12 +88,15 @@ class AZAgent(Agent):
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> AZAgent:
         """`az:PATH,sims=N,c=C,reuse=0|1,gumbel=0|1,k=M` (sims=0: the bare network's argmax; c defaults to the run's
-        c_puct; gumbel: sequential halving over the top k=M prior moves at the root, no noise; default: the run's)."""
-        opts = check_options("az", arg, options, OPTIONS, needs_arg=True)
+        c_puct; gumbel: sequential halving over the top k=M prior moves at the root, no noise; default: the run's).
+
+        Options the checkpoint carries (`play_defaults`, see export_network) apply unless given; then sims=100."""
+        given = check_options("az", arg, options, OPTIONS, needs_arg=True)
+        net, ckpt = load_network(arg, game)  # type: ignore[arg-type]
+        opts = {**(ckpt.get("extra", {}).get("play_defaults") or {}), **given}
         sims = opts.get("sims", 100)
         if sims < 0:
             raise AgentSpecError(f"agent 'az': sims must be >= 0, got {sims}")
-        net, ckpt = load_network(arg, game)  # type: ignore[arg-type]
         c_puct = opts.get("c", ckpt["config"].get("mcts", {}).get("c_puct", 1.25))
         m = ckpt["config"].get("mcts", {})
         gumbel = bool(opts.get("gumbel", m.get("root_selection", "puct") == "gumbel"))

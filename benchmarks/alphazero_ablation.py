@@ -29,6 +29,7 @@ VARIANTS: dict[str, list[str]] = {
     "baseline": [],
     "gumbel": ["mcts.root_selection=gumbel", "mcts.gumbel_k=16"],
     "forced-playouts": ["mcts.forced_playouts=2"],
+    "fpu-reduction": ['mcts.fpu="parent"', "mcts.fpu_reduction=0.2"],
     "no-playout-cap": ["mcts.fast_sims=0", "mcts.full_search_prob=1.0"],
     "no-opening-starts": ["selfplay.opening_starts=0.0"],
     "no-value-mix": ["selfplay.value_target_mix=0.0"],

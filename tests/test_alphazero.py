@@ -182,6 +182,20 @@ def test_config_round_trips_and_rejects_bad_keys(tmp_path):
         assert load_config(f"configs/alphazero-{name}.toml").game == name
 
 
+def test_fpu_reduction_reaches_self_play_and_the_agent(tmp_path):
+    from training.alphazero.selfplay import search_config
+
+    assert (search_config(tiny("tictactoe"), 8).fpu, search_config(tiny("tictactoe"), 8).fpu_value) == ("absolute", 0)
+    cfg = tiny("tictactoe", 'mcts.fpu="parent"', "mcts.fpu_reduction=0.3", "eval.games=0", "eval.best_games=0",
+               "eval.baselines=[]")  # fmt: skip
+    assert (search_config(cfg, 8).fpu, search_config(cfg, 8).fpu_reduction) == ("parent", 0.3)
+    train_run(cfg, tmp_path / "run", progress=False)
+    agent = make_agent(f"az:{tmp_path / 'run' / 'best.pt'},sims=8", games.make("tictactoe"))
+    assert (agent.config.fpu, agent.config.fpu_reduction) == ("parent", 0.3)
+    with pytest.raises(ValueError, match="mcts.fpu must be absolute or parent, got 'zero'"):
+        tiny("tictactoe", 'mcts.fpu="zero"').check()
+
+
 @pytest.mark.parametrize("name", GAMES)
 def test_one_tiny_iteration_self_play_train_evaluate(tmp_path, name):
     out = tmp_path / "run"

@@ -16,6 +16,7 @@ from mcts import MCTSConfig, search
 from training import checkpoints
 from training.alphazero.config import NetConfig
 from training.alphazero.net import NetEvaluator, make_net
+from training.alphazero.selfplay import fpu_options
 from training.threads import torch_threads
 
 KIND = "alphazero"
@@ -66,7 +67,7 @@ class AZAgent(Agent):
 
     def __init__(
         self, game: Game, net: Any, sims: int, c_puct: float, reuse: bool = True, seed: int | None = None,
-        gumbel: bool = False, gumbel_k: int = 16,
+        gumbel: bool = False, gumbel_k: int = 16, fpu: dict | None = None,
     ):  # fmt: skip
         torch_threads(1)  # one position at a time: more threads only add contention
         self.game = game
@@ -76,7 +77,9 @@ class AZAgent(Agent):
         self.evaluator = NetEvaluator(net, "cpu", cache_size=100_000)
         root = {"root_selection": "gumbel", "gumbel_k": gumbel_k, "gumbel_noise": False} if gumbel else {}
         self.config = (
-            MCTSConfig(num_simulations=max(sims, 1), selection="puct", c_puct=c_puct, **root) if sims else None
+            MCTSConfig(num_simulations=max(sims, 1), selection="puct", c_puct=c_puct, **root, **(fpu or {}))
+            if sims
+            else None
         )
         self.tree: Any = None
 
@@ -104,7 +107,8 @@ class AZAgent(Agent):
         if k < 1:
             raise AgentSpecError(f"agent 'az': k must be >= 1, got {k}")
         reuse = bool(opts.get("reuse", 1)) and not gumbel  # a Gumbel search lays out its visits from a fresh root
-        return cls(game, net, sims, c_puct, reuse=reuse, seed=seed, gumbel=gumbel, gumbel_k=k)
+        fpu = fpu_options(m)  # the run's first-play urgency
+        return cls(game, net, sims, c_puct, reuse=reuse, seed=seed, gumbel=gumbel, gumbel_k=k, fpu=fpu)
 
     def _search(self, state: State) -> Any:
         tree = self.tree.find(state, max_depth=8) if self.reuse and self.tree is not None else None

@@ -53,6 +53,11 @@ class SearchConfig:
     """gumbel: root actions considered (m)"""
     forced_playouts: float = 0.0
     """KataGo's forced playouts at the self-play root (k, e.g. 2; 0: off), with policy target pruning"""
+    fpu: str = "absolute"
+    """first-play urgency, the Q of an unvisited child: absolute (AlphaZero: 0, a draw) or parent (KataGo's FPU
+    reduction: the parent's value minus fpu_reduction); self-play and the az: agent alike"""
+    fpu_reduction: float = 0.2
+    """fpu = parent: subtracted from the parent's value"""
 
 
 INFERENCE = ("auto", "local", "server")
@@ -190,6 +195,7 @@ class AlphaZeroConfig:
             (self.mcts.root_selection in ("puct", "gumbel"), "mcts.root_selection must be puct or gumbel"),
             (self.mcts.gumbel_k >= 1, "mcts.gumbel_k must be >= 1"),
             (self.mcts.forced_playouts >= 0, "mcts.forced_playouts must be >= 0"),
+            (self.mcts.fpu in ("absolute", "parent"), f"mcts.fpu must be absolute or parent, got {self.mcts.fpu!r}"),
             (self.selfplay.games >= 1, "selfplay.games must be >= 1"),
             (self.selfplay.workers >= 0, "selfplay.workers must be >= 0"),
             (self.selfplay.parallel_games >= 1, "selfplay.parallel_games must be >= 1"),

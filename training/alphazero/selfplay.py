@@ -169,7 +169,15 @@ def search_config(cfg: AlphaZeroConfig, sims: int, noise: bool = True) -> MCTSCo
         gumbel_k=m.gumbel_k,
         gumbel_noise=noise,
         forced_playouts=m.forced_playouts if noise else 0.0,
+        **fpu_options(m.__dict__),
     )
+
+
+def fpu_options(mcts: dict) -> dict[str, object]:
+    """MCTSConfig's first-play-urgency fields from a run's [mcts] table (a run before fpu was a field: absolute)."""
+    if mcts.get("fpu", "absolute") == "parent":
+        return {"fpu": "parent", "fpu_reduction": float(mcts.get("fpu_reduction", 0.2))}
+    return {"fpu": "absolute", "fpu_value": 0.0}
 
 
 def augment(

@@ -35,6 +35,7 @@ VARIANTS: dict[str, list[str]] = {
     "no-value-mix": ["selfplay.value_target_mix=0.0"],
     "net-64x4": ["net.channels=64"],
     "net-16x4": ["net.channels=16"],
+    "global-pool": ["net.global_pool=2"],
     "fp32": ["selfplay.precision=fp32"],
 }
 

@@ -87,10 +87,11 @@ def with_batch_norm_statistics(net, seed):
     return net.eval()
 
 
-@pytest.mark.parametrize("name", ["checkers", "backgammon"])
-def test_inference_net_is_the_network_with_batch_norm_folded(name):
+@pytest.mark.parametrize("name,pool", [("checkers", 0), ("checkers", 2), ("backgammon", 0)])
+def test_inference_net_is_the_network_with_batch_norm_folded(name, pool):
     game = games.make(name)
-    net = with_batch_norm_statistics(make_net(game, NetConfig(channels=16, blocks=2, value_hidden=8), seed=3), 4)
+    config = NetConfig(channels=16, blocks=2, value_hidden=8, global_pool=pool)
+    net = with_batch_norm_statistics(make_net(game, config, seed=3), 4)
     obs, mask = encode(decision_states(game, 24, seed=5))
     with torch.inference_mode():
         logits, value = net(torch.from_numpy(obs), torch.from_numpy(mask))
@@ -110,6 +111,21 @@ def test_inference_net_is_the_network_with_batch_norm_folded(name):
     assert small_p.tobytes() == fp32_p.tobytes() and small_v.tobytes() == fp32_v.tobytes()
     with pytest.raises(ValueError, match="precision 'fp16': expected one of fp32, bf16, auto"):
         InferenceNet(net, precision="fp16")
+
+
+def test_a_global_pooling_block_sees_the_whole_board():
+    # One block without pooling: stem + two 3x3 convolutions see 3 points each way, so the tower's output at
+    # the corner a8 cannot depend on the far corner h1; with the block's global pooling bias it does.
+    game = games.make("checkers")
+    obs, _ = encode(decision_states(game, 1, seed=2))
+    far = obs.copy()
+    far[0, :, -1, -1] += 1.0
+    for pool, depends in ((0, False), (1, True)):
+        net = with_batch_norm_statistics(make_net(game, NetConfig(channels=8, blocks=1, global_pool=pool), seed=1), 2)
+        with torch.inference_mode():
+            a, b = (net.tower(net.stem(torch.from_numpy(x)))[0, :, 0, 0] for x in (obs, far))
+        assert (not torch.equal(a, b)) == depends, pool
+    assert sum("pool" in k for k in make_net(game, NetConfig(blocks=4, global_pool=2)).state_dict()) == 4  # 2 blocks
 
 
 def test_evaluator_cache_gives_the_same_answers():

@@ -24,6 +24,9 @@ class NetConfig:
     """residual blocks"""
     value_hidden: int = 64
     """hidden units of the value head"""
+    global_pool: int = 0
+    """planes: every this many-th residual block adds a global pooling bias (KataGo: the mean and max of each
+    channel over the board, through a linear layer, added to every point; 0: none)"""
 
 
 @dataclass
@@ -189,6 +192,7 @@ class AlphaZeroConfig:
             (self.threads >= 0, "threads must be >= 0"),
             (self.backend in ("local", "ray"), "backend must be local or ray"),
             (self.net.channels >= 1 and self.net.blocks >= 0, "net.channels must be >= 1 and net.blocks >= 0"),
+            (self.net.global_pool >= 0, "net.global_pool must be >= 0"),
             (self.mcts.sims >= 1, "mcts.sims must be >= 1"),
             (0.0 <= self.mcts.full_search_prob <= 1.0, "mcts.full_search_prob must be in [0, 1]"),
             (self.mcts.fast_sims >= 0, "mcts.fast_sims must be >= 0"),

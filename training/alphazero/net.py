@@ -1,7 +1,8 @@
 """The policy-value network: a residual tower adapted to `game.observation_shape`, and its evaluator.
 
 Planes [C, H, W] (tic-tac-toe, checkers): 3x3 conv stem, then `blocks` residual blocks
-(conv-BN-ReLU-conv-BN, skip, ReLU). Flat vectors [D] (backgammon): the same tower with linear
+(conv-BN-ReLU-conv-BN, skip, ReLU; with `global_pool` = k every k-th block adds, after its first
+convolution, a per-channel bias computed from the mean and max of each channel over the board). Flat vectors [D] (backgammon): the same tower with linear
 layers. Heads: policy logits over `game.num_actions` (illegal actions masked before the
 softmax), value tanh in [-1, 1] (expected payoff / `game.max_payoff`, from the mover's view).
 `NetEvaluator` is the `mcts` evaluator protocol over such a network, run through an `InferenceNet`:
@@ -29,19 +30,28 @@ MASKED = -1e9  # logit of an illegal action (finite, so 0 * log p stays 0 in the
 
 
 class ConvBlock(nn.Module):
-    """One residual block of two 3x3 convolutions."""
+    """One residual block of two 3x3 convolutions (with `pool`, a global pooling bias between them)."""
 
-    def __init__(self, channels: int):
+    def __init__(self, channels: int, pool: bool = False):
         super().__init__()
         self.conv1 = nn.Conv2d(channels, channels, 3, padding=1, bias=False)
         self.bn1 = nn.BatchNorm2d(channels)
+        self.pool = nn.Linear(2 * channels, channels) if pool else None
         self.conv2 = nn.Conv2d(channels, channels, 3, padding=1, bias=False)
         self.bn2 = nn.BatchNorm2d(channels)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """[B, C, H, W] -> [B, C, H, W]."""
         y = F.relu(self.bn1(self.conv1(x)))
+        if self.pool is not None:
+            y = y + global_bias(y, self.pool.weight, self.pool.bias)
         return F.relu(x + self.bn2(self.conv2(y)))
+
+
+def global_bias(y: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    """[B, C, H, W] -> [B, C, 1, 1]: a linear map of each channel's mean and max over the board (KataGo's pooling)."""
+    pooled = torch.cat([y.mean(dim=(2, 3)), y.amax(dim=(2, 3))], dim=1)  # [B, 2C]
+    return F.linear(pooled, weight, bias)[:, :, None, None]
 
 
 class LinearBlock(nn.Module):
@@ -71,7 +81,8 @@ class PolicyValueNet(nn.Module):
         if len(self.observation_shape) == 3:
             planes, h, w = self.observation_shape
             self.stem = nn.Sequential(nn.Conv2d(planes, c, 3, padding=1, bias=False), nn.BatchNorm2d(c), nn.ReLU())
-            self.tower = nn.Sequential(*[ConvBlock(c) for _ in range(config.blocks)])
+            k = config.global_pool
+            self.tower = nn.Sequential(*[ConvBlock(c, pool=k > 0 and (i + 1) % k == 0) for i in range(config.blocks)])
             self.policy_head = nn.Sequential(
                 nn.Conv2d(c, 2, 1, bias=False),
                 nn.BatchNorm2d(2),
@@ -272,7 +283,7 @@ class InferenceNet:
         def linear(fc: nn.Linear) -> tuple[torch.Tensor, torch.Tensor]:
             return fc.weight.detach(), fc.bias.detach()
 
-        blocks = [(conv(b.conv1), conv(b.conv2)) for b in folded.tower]
+        blocks = [(conv(b.conv1), conv(b.conv2), None if b.pool is None else linear(b.pool)) for b in folded.tower]
         ph, vh = folded.policy_head, folded.value_head
         return conv(folded.stem[0]), blocks, conv(ph[0]), linear(ph[4]), conv(vh[0]), linear(vh[4]), linear(vh[6])
 
@@ -281,8 +292,10 @@ class InferenceNet:
         """PolicyValueNet.forward on planes, folded: (masked logits [N, A], value [N])."""
         stem, blocks, p_conv, p_fc, v_conv, v_fc1, v_fc2 = weights
         x = F.relu_(F.conv2d(x, *stem, padding=1))  # [N, C, H, W]
-        for c1, c2 in blocks:
+        for c1, c2, pool in blocks:
             y = F.relu_(F.conv2d(x, *c1, padding=1))
+            if pool is not None:
+                y = y + global_bias(y, *pool)
             x = F.relu_(F.conv2d(y, *c2, padding=1).add_(x))
         logits = F.linear(F.relu_(F.conv2d(x, *p_conv)).flatten(1), *p_fc).masked_fill_(~mask, MASKED)  # [N, A]
         v = F.relu_(F.linear(F.relu_(F.conv2d(x, *v_conv)).flatten(1), *v_fc1))

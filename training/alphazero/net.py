@@ -188,8 +188,10 @@ class CachedEvaluator:
             if self.cache_size:
                 if len(self.cache) + len(todo) > self.cache_size:
                     self.cache.clear()
-                for j, k in enumerate(keys):
-                    self.cache[k] = (p[j], float(v[j]))
+                # rows of `priors` (numpy's own memory), not of `p`: a view of a network output keeps the
+                # torch storage behind it alive, and an agent's batch-of-one calls grew ~35 MB a move that way
+                for i, k in zip(todo, keys, strict=True):
+                    self.cache[k] = (priors[i], float(values[i]))
         return priors, values
 
     def infer(self, obs: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

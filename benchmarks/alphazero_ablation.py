@@ -28,14 +28,14 @@ from training.alphazero.loop import train_run
 VARIANTS: dict[str, list[str]] = {
     "baseline": [],
     "gumbel": ["mcts.root_selection=gumbel", "mcts.gumbel_k=16"],
+    "no-playout-cap": ["mcts.fast_sims=0", "mcts.full_search_prob=1.0"],
     "forced-playouts": ["mcts.forced_playouts=2"],
     "fpu-reduction": ['mcts.fpu="parent"', "mcts.fpu_reduction=0.2"],
-    "no-playout-cap": ["mcts.fast_sims=0", "mcts.full_search_prob=1.0"],
+    "global-pool": ["net.global_pool=2"],
+    "net-64x4": ["net.channels=64"],
     "no-opening-starts": ["selfplay.opening_starts=0.0"],
     "no-value-mix": ["selfplay.value_target_mix=0.0"],
-    "net-64x4": ["net.channels=64"],
     "net-16x4": ["net.channels=16"],
-    "global-pool": ["net.global_pool=2"],
     "fp32": ["selfplay.precision=fp32"],
 }
 

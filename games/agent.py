@@ -214,6 +214,12 @@ def boolean(text: str) -> bool:
     raise ValueError(f"not true or false: {text!r}")
 
 
+def play_default_options(kind: str, text: str, accepted: dict[str, type]) -> dict[str, Any]:
+    """A checkpoint's play defaults, "ply=2,exact=true" -> {"ply": 2, "exact": True}, checked as `kind` options."""
+    pairs = (part.split("=", 1) if "=" in part else (part, "") for part in text.split(",") if part.strip())
+    return check_options(kind, "PATH", {k.strip(): v.strip() for k, v in pairs}, accepted, needs_arg=True)
+
+
 def check_options(
     kind: str, arg: str | None, options: dict[str, str], accepted: dict[str, type], needs_arg: bool = False
 ) -> dict[str, Any]:

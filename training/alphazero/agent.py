@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from games import Game, State
-from games.agent import Agent, AgentSpecError, Evaluation, check_options, cubeless_only
+from games.agent import Agent, AgentSpecError, Evaluation, check_options, cubeless_only, play_default_options
 from mcts import MCTSConfig, search
 from training import checkpoints
 from training.alphazero.config import NetConfig
@@ -38,8 +38,7 @@ def load_network(path: str | Path, game: Game) -> tuple[Any, dict[str, Any]]:
 
 def parse_play_defaults(text: str) -> dict[str, Any]:
     """`"sims=800"` -> {"sims": 800}, checked as az agent options; AgentSpecError names a bad one."""
-    options = dict(part.split("=", 1) if "=" in part else (part, "") for part in text.split(",") if part.strip())
-    opts = check_options("az", "PATH", {k.strip(): v.strip() for k, v in options.items()}, OPTIONS, needs_arg=True)
+    opts = play_default_options("az", text, OPTIONS)
     for key in ("sims", "k"):
         if opts.get(key, 1) < (0 if key == "sims" else 1):
             raise AgentSpecError(f"agent 'az': {key} must be >= {0 if key == 'sims' else 1}, got {opts[key]}")

@@ -28,6 +28,7 @@ from games.agent import (
     check_options,
     cube_action_named,
     is_cube_decision,
+    play_default_options,
 )
 from games.backgammon_equity import decision_word, mover_value
 from training.td.checkpoint import BUILTIN, BUILTIN_GAME, load_checkpoint
@@ -142,8 +143,7 @@ def agent_options(ply: int = 0, cube: str = "janowski", exact: bool = False, **f
 
 def parse_play_defaults(text: str, game: Game) -> dict[str, object]:
     """`"ply=2,exact=true"` -> {"ply": 2, "exact": True}, checked as td agent options; AgentSpecError if not."""
-    options = dict(part.split("=", 1) if "=" in part else (part, "") for part in text.split(",") if part.strip())
-    opts = check_options("td", "PATH", {k.strip(): v.strip() for k, v in options.items()}, SPEC_OPTIONS, needs_arg=True)
+    opts = play_default_options("td", text, SPEC_OPTIONS)
     agent_options(**opts)
     return opts
 

@@ -16,13 +16,13 @@ same budget, with the fit's 95 % intervals.
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 from pathlib import Path
 
 from training.alphazero.config import load_config
 from training.alphazero.loop import train_run
+from training.run import RunFolder
 
 # variant -> --set fields over the config (each a technique switched off, on, or resized)
 VARIANTS: dict[str, list[str]] = {
@@ -40,11 +40,15 @@ VARIANTS: dict[str, list[str]] = {
 }
 
 
+def last_row(run: Path) -> dict:
+    """The run's last metrics row (RunFolder skips a row a kill cut short), {} before the first."""
+    rows = RunFolder(run, width=4).read_metrics()
+    return rows[-1] if rows else {}
+
+
 def cpu_seconds(run: Path) -> float:
     """The run's CPU seconds at its last finished iteration (0 before the first)."""
-    path = run / "metrics.jsonl"
-    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
-    return float(rows[-1].get("cpu_s", 0.0)) if rows else 0.0
+    return float(last_row(run).get("cpu_s", 0.0))
 
 
 def train_to_budget(config: str, sets: list[str], run: Path, budget: float, progress: bool) -> int:
@@ -55,11 +59,11 @@ def train_to_budget(config: str, sets: list[str], run: Path, budget: float, prog
         if done and cpu_seconds(run) >= budget:
             break
         if done:
-            iteration = int(json.loads((run / "metrics.jsonl").read_text().splitlines()[-1])["iteration"])
+            iteration = int(last_row(run)["iteration"])
         cfg = load_config(config, [*sets, f"iterations={iteration + 1}", "eval.games=0", "eval.best_games=0"])
         train_run(cfg, run, resume=done, progress=progress)
         print(f"{run.name}: iteration {iteration + 1}, {cpu_seconds(run):.0f} of {budget:.0f} CPU s", flush=True)
-    return int(json.loads((run / "metrics.jsonl").read_text().splitlines()[-1])["iteration"])
+    return int(last_row(run)["iteration"])
 
 
 def main() -> int:
@@ -91,7 +95,7 @@ def main() -> int:
         if not (run / "latest.pt").is_file():
             print(f"{name}: not trained yet (no {run / 'latest.pt'})", file=sys.stderr)
             continue
-        last = int(json.loads((run / "metrics.jsonl").read_text().splitlines()[-1])["iteration"])
+        last = int(last_row(run)["iteration"])
         finals[name] = (run / "checkpoints" / f"iter-{last:04d}.pt", last, cpu_seconds(run))
     db = out / "arena.sqlite"
     cli = [sys.executable, "-m", "selfplay"]

@@ -38,10 +38,15 @@ def load_network(path: str | Path, game: Game) -> tuple[Any, dict[str, Any]]:
 
 def parse_play_defaults(text: str) -> dict[str, Any]:
     """`"sims=800"` -> {"sims": 800}, checked as az agent options; AgentSpecError names a bad one."""
-    opts = play_default_options("az", text, OPTIONS)
-    for key in ("sims", "k"):
-        if opts.get(key, 1) < (0 if key == "sims" else 1):
-            raise AgentSpecError(f"agent 'az': {key} must be >= {0 if key == 'sims' else 1}, got {opts[key]}")
+    return check_ranges(play_default_options("az", text, OPTIONS))
+
+
+def check_ranges(opts: dict[str, Any]) -> dict[str, Any]:
+    """`opts` itself when sims >= 0 and k >= 1 (where given); AgentSpecError otherwise."""
+    if opts.get("sims", 0) < 0:
+        raise AgentSpecError(f"agent 'az': sims must be >= 0, got {opts['sims']}")
+    if opts.get("k", 1) < 1:
+        raise AgentSpecError(f"agent 'az': k must be >= 1, got {opts['k']}")
     return opts
 
 
@@ -95,16 +100,12 @@ class AZAgent(Agent):
         Options the checkpoint carries (`play_defaults`, see export_network) apply unless given; then sims=100."""
         given = check_options("az", arg, options, OPTIONS, needs_arg=True)
         net, ckpt = load_network(arg, game)  # type: ignore[arg-type]
-        opts = {**(ckpt.get("extra", {}).get("play_defaults") or {}), **given}
+        opts = check_ranges({**(ckpt.get("extra", {}).get("play_defaults") or {}), **given})
         sims = opts.get("sims", 100)
-        if sims < 0:
-            raise AgentSpecError(f"agent 'az': sims must be >= 0, got {sims}")
         c_puct = opts.get("c", ckpt["config"].get("mcts", {}).get("c_puct", 1.25))
         m = ckpt["config"].get("mcts", {})
         gumbel = bool(opts.get("gumbel", m.get("root_selection", "puct") == "gumbel"))
         k = opts.get("k", m.get("gumbel_k", 16))
-        if k < 1:
-            raise AgentSpecError(f"agent 'az': k must be >= 1, got {k}")
         reuse = bool(opts.get("reuse", 1)) and not gumbel  # a Gumbel search lays out its visits from a fresh root
         fpu = fpu_options(m)  # the run's first-play urgency
         return cls(game, net, sims, c_puct, reuse=reuse, seed=seed, gumbel=gumbel, gumbel_k=k, fpu=fpu)

@@ -2,8 +2,8 @@
 
 Planes [C, H, W] (tic-tac-toe, checkers): 3x3 conv stem, then `blocks` residual blocks
 (conv-BN-ReLU-conv-BN, skip, ReLU; with `global_pool` = k every k-th block adds, after its first
-convolution, a per-channel bias computed from the mean and max of each channel over the board). Flat vectors [D] (backgammon): the same tower with linear
-layers. Heads: policy logits over `game.num_actions` (illegal actions masked before the
+convolution, a per-channel bias computed from the mean and max of each channel over the board).
+Flat vectors [D] (backgammon): the same tower with linear layers. Heads: policy logits over `game.num_actions` (illegal actions masked before the
 softmax), value tanh in [-1, 1] (expected payoff / `game.max_payoff`, from the mover's view).
 `NetEvaluator` is the `mcts` evaluator protocol over such a network, run through an `InferenceNet`:
 a copy with batch norm folded into the layers before it, channels-last planes, and optionally

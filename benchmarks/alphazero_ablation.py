@@ -10,7 +10,7 @@ the trainer and its workers, so other jobs on the machine do not count) reach --
 is cut off resumes where it stopped. Every final network then plays the same fixed opponents in
 one arena database (OUT/arena.sqlite, colour-swapped pairs over the config's openings), and one
 Bradley-Terry fit rates them all: the table's Elo gains are against the baseline variant at the
-same budget, with the fit's 95 % intervals.
+same budget, with the fit's 95 % intervals. The arena games resume: a rerun plays only the missing ones.
 """
 
 from __future__ import annotations
@@ -103,7 +103,7 @@ def main() -> int:
         subprocess.run(
             [*cli, "arena", "--game", game, "--gauntlet", f"az:{ckpt},sims={args.sims}", "--agents", *args.opponents,
              "--games", str(args.games), "--workers", str(args.workers), "--seed", str(args.seed), "--db", str(db),
-             *(["--no-progress"] if args.no_progress else [])],
+             "--resume", *(["--no-progress"] if args.no_progress else [])],
             check=True, stdout=subprocess.DEVNULL,
         )  # fmt: skip
     from selfplay.arena import ratings

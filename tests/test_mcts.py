@@ -251,6 +251,33 @@ def test_visit_dependent_c_and_fpu_options_run_and_find_the_win():
         check_visit_invariants(result.tree.root)
 
 
+def test_fpu_scores_an_unvisited_child_from_the_parents_value_by_hand():
+    from mcts.search import make_select
+    from mcts.tree import Node
+
+    # Root visited 5 times, value sum +1.5 (player 0's view: mean +0.3); child 0 visited 4 times, sum +0.4
+    # (mean +0.1); the other 8 children unvisited. Priors 0.5, 0.3, then 0.2 / 7 each. PUCT, c = 1:
+    # k = sqrt(5) = 2.236; child 0 scores 0.1 + k * 0.5 / 5 = 0.324 for player 0, child 1 (unvisited)
+    # FPU + k * 0.3 = FPU + 0.671. For player 1 (sign -1) the means flip: child 0 -0.1 + 0.224 = 0.124.
+    root = Node(TTT.initial_state())
+    root.visits, root.value_sum = 5, 1.5
+    child = Node(TTT.initial_state().apply(0))
+    child.visits, child.value_sum = 4, 0.4
+    root.children = [child] + [None] * 8
+    priors = [0.5, 0.3] + [0.2 / 7] * 7
+
+    def pick(sign: float, **fpu) -> int:
+        return make_select(MCTSConfig(selection="puct", c_puct=1.0, **fpu))(root, priors, sign)
+
+    assert pick(+1) == 1  # absolute FPU 0: 0.671 > 0.324
+    assert pick(+1, fpu="absolute", fpu_value=-1.0) == 0  # -0.329 < 0.324
+    assert pick(+1, fpu="parent", fpu_reduction=0.6) == 1  # 0.3 - 0.6 + 0.671 = 0.371 > 0.324
+    assert pick(+1, fpu="parent", fpu_reduction=0.7) == 0  # 0.271 < 0.324
+    assert pick(-1, fpu="parent", fpu_reduction=0.2) == 1  # -0.3 - 0.2 + 0.671 = 0.171 > 0.124
+    assert pick(-1, fpu="parent", fpu_reduction=0.3) == 0  # 0.071 < 0.124
+    assert pick(+1, fpu="inf") == 1  # unvisited first, highest prior first
+
+
 def test_config_rejects_bad_values():
     for bad in (
         {"num_simulations": 0},

@@ -97,6 +97,23 @@ def _live_descendants_cpu(root: int) -> float:
     return total / os.sysconf("SC_CLK_TCK")
 
 
+def metric_lines(path: Path) -> list[tuple[str, Any]]:
+    """(line, parsed JSON) for each non-blank line of a metrics file ([] when there is none). A run killed while
+    appending leaves its last line cut short: not data yet, so it is skipped; a bad line before the last is a
+    ValueError naming the file and the line."""
+    if not path.is_file():
+        return []
+    lines = [(n, line) for n, line in enumerate(path.read_text().splitlines(), 1) if line.strip()]
+    out = []
+    for i, (n, line) in enumerate(lines):
+        try:
+            out.append((line, json.loads(line)))
+        except json.JSONDecodeError:
+            if i < len(lines) - 1:
+                raise ValueError(f"{path}: line {n} is not a JSON row ({line[:40]!r})") from None
+    return out
+
+
 class CpuClock:
     """The CPU seconds a run has spent: `carried` (earlier chunks) + what this process tree spent since it started."""
 
@@ -202,16 +219,5 @@ class RunFolder:
             atomic_write(self.metrics, "".join(line + "\n" for line in kept))
 
     def _metric_lines(self) -> list[tuple[str, dict[str, Any]]]:
-        """(line, row) for each row. A run killed while appending leaves its last line cut short: not data yet,
-        so it is skipped; a bad line before the last is a ValueError naming the file and the line."""
-        if not self.metrics.is_file():
-            return []
-        lines = [line for line in self.metrics.read_text().splitlines() if line.strip()]
-        out = []
-        for i, line in enumerate(lines):
-            try:
-                out.append((line, json.loads(line)))
-            except json.JSONDecodeError:
-                if i < len(lines) - 1:
-                    raise ValueError(f"{self.metrics}: line {i + 1} is not a JSON row ({line[:40]!r})") from None
-        return out
+        """(line, row) for each row of metrics.jsonl (metric_lines)."""
+        return metric_lines(self.metrics)

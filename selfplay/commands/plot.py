@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
-import json
 from pathlib import Path
 from typing import Any
 
-from training.run import atomic_target
+from training.run import atomic_target, metric_lines
 
 PANELS = (("score", ("*score",)), ("points per game", ("*ppg",)), ("Elo", ("*elo",)), ("loss", ("*loss*",)))
 X_CANDIDATES = ("games", "iteration", "step", "episodes")
@@ -49,19 +48,10 @@ def read_metrics(path: Path) -> list[dict[str, float]]:
     if not path.is_file():
         raise ValueError(f"no metrics file at {path}")
     rows = []
-    lines = path.read_text().splitlines()
-    last = max((n for n, line in enumerate(lines, 1) if line.strip()), default=0)
-    for n, line in enumerate(lines, 1):
-        if line.strip():
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError as e:
-                if n == last:  # a live run's row being written (or a killed run's cut-short one): not data yet
-                    break
-                raise ValueError(f"{path}:{n}: not JSON ({e.msg})") from None
-            if not isinstance(row, dict):
-                raise ValueError(f"{path}:{n}: not a JSON object")
-            rows.append(flatten(row))
+    for line, row in metric_lines(path):  # a live run's half-written last row is left out
+        if not isinstance(row, dict):
+            raise ValueError(f"{path}: not a JSON object: {line[:40]!r}")
+        rows.append(flatten(row))
     if not rows:
         raise ValueError(f"{path} has no rows")
     return rows

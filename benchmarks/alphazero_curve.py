@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from selfplay.arena import ratings
+from selfplay.arena.evaluate import ratings_by_step
 from selfplay.arena.store import Store
 from training.run import RunFolder
 
@@ -39,11 +39,8 @@ def main() -> int:
         game = next(store.iter_games(), None)
         if game is None:
             p.error(f"{args.run / 'arena.sqlite'} holds no games")
-        table = ratings.fit(store, game.game, anchor=args.anchor)
-    elo: dict[int | str, tuple[float, float]] = {}
-    for r in table.ratings:
-        m = re.search(r"iter-(\d+)\.pt", r.agent)
-        elo[int(m.group(1)) if m else r.agent.split("#")[0]] = (r.elo, r.ci95)
+        by_step, others = ratings_by_step(store, game.game, re.compile(r"/iter-(\d+)\.pt"), anchor=args.anchor)
+    elo: dict[int | str, tuple[float, float]] = {**by_step, **{a.split("#")[0]: v for a, v in others.items()}}
     if args.target not in elo:
         p.error(f"--target {args.target!r} is not rated in the run (agents: {', '.join(map(str, elo))})")
     evaluated = sorted(k for k in elo if isinstance(k, int) and k >= args.first and k in rows)

@@ -100,8 +100,8 @@ class Tally:
 
 def ratings_by_step(
     store: Store, game_name: str, marker: re.Pattern[str], anchor: str = "random"
-) -> tuple[dict[int, tuple[float, float]], dict[str, float]]:
-    """({step: (Elo, ±95 %)} of agents whose identity `marker` matches (group 1: the step), {other agent: Elo})."""
+) -> tuple[dict[int, tuple[float, float]], dict[str, tuple[float, float]]]:
+    """({step: (Elo, ±95 %)} of agents whose identity `marker` matches (group 1: the step), {other agent: same})."""
     table = ratings.fit(store, game_name, anchor=anchor)
     steps, others = {}, {}
     for r in table.ratings:
@@ -109,7 +109,7 @@ def ratings_by_step(
         if m:
             steps[int(m.group(1))] = (r.elo, r.ci95)
         else:
-            others[r.agent] = r.elo
+            others[r.agent] = (r.elo, r.ci95)
     return dict(sorted(steps.items())), others
 
 
@@ -166,7 +166,7 @@ class ArenaEvaluator:
                     tally.add_stored(g)
                 matches[opponent.name] = tally.summary(opponent.name)
             elo, others = ratings_by_step(store, self.game_name, self.marker, anchor)
-        baselines = {a: v for a, v in others.items() if a in anchors}
+        baselines = {a: v[0] for a, v in others.items() if a in anchors}
         if self.plot is not None:
             curves = {self.label: (list(elo), [v[0] for v in elo.values()], [v[1] for v in elo.values()])}
             plot_curves(self.plot, curves, baselines, self.xlabel, "Elo (arena, Bradley-Terry)", self.title)

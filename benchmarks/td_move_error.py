@@ -1,0 +1,197 @@
+"""Move quality of backgammon agents judged by gnubg: equity lost per decision on one fixed position set.
+
+    .venv/bin/python benchmarks/td_move_error.py --db /work/runs18/accept-gnubg.sqlite --positions 400 \\
+        --cache /tmp/judged.json --agents td:builtin,ply=0 td:builtin
+
+A match of 2,000 games measures a win rate to ±1.1 points; ranking the plays of a few hundred positions
+by a stronger judge tells two settings of one network apart with far fewer CPU seconds, because both
+are scored on the same positions (a paired difference). Positions: turn starts with at least two
+distinct plays, replayed from the games of an arena database (the match the agent is to win) and
+drawn with --seed. Judge: gnubg at --judge-ply, cubeless money play with gammons, gnubg's way of
+filtering: every play at 0-ply (its hint), the best --judge-top within 0.16 of the best re-valued at
+the judge's ply, and every play an agent chooses valued too (cached in --cache, so each later run
+reuses the judged plays). An agent's loss on a position is the judge's best minus its play's value
+(points per game, ≥ 0; the best over the plays judged at the judge's ply).
+
+Prints per agent the mean loss in millipoints per move with its standard error, the share of moves
+with a loss ≥ 0.04 / 0.08 / 0.16 (gnubg's doubtful / bad / very bad), CPU seconds per move, and each
+agent's paired difference from the first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import random
+import sqlite3
+import statistics
+import time
+from pathlib import Path
+
+import games
+from games.backgammon import BackgammonState
+from games.base import CHANCE
+from selfplay.agents import make_agent
+from selfplay.gnubg import Gnubg, _turn_start, eval_context, game_over, game_points, gnubg_board
+from training.threads import torch_threads
+
+
+def sample_positions(db: Path, n: int, seed: int) -> list[tuple[int, int]]:
+    """(game row id, step index) of `n` turn starts drawn from the database's games (≥ 2 distinct plays)."""
+    game = games.make("backgammon")
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    rows = con.execute("select id, actions from games order by id").fetchall()
+    con.close()
+    found: list[tuple[int, int]] = []
+    for gid, actions in rows:
+        state = game.initial_state()
+        for k, a in enumerate(json.loads(actions)):
+            if state.current_player != CHANCE and _turn_start(state) and len(state.plays()) >= 2:
+                found.append((gid, k))
+            state = state.apply(a)
+    return sorted(random.Random(seed).sample(found, min(n, len(found))))
+
+
+def load_states(db: Path, where: list[tuple[int, int]]) -> list[BackgammonState]:
+    """The states at (game id, step) in the database's games."""
+    game = games.make("backgammon")
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    actions = dict(con.execute("select id, actions from games").fetchall())
+    con.close()
+    out = []
+    for gid, k in where:
+        state = game.initial_state()
+        for a in json.loads(actions[gid])[:k]:
+            state = state.apply(a)
+        out.append(state)
+    return out
+
+
+class Judge:
+    """gnubg's values of plays, cached by (position key, play index): 0-ply for all, `ply` for the contenders."""
+
+    def __init__(self, gnubg: Gnubg, ply: int, top: int, cache: Path | None):
+        self.gnubg, self.ply, self.top, self.cache = gnubg, ply, top, cache
+        self.values: dict[str, dict[str, float]] = {}
+        if cache and cache.exists():
+            self.values = json.loads(cache.read_text())
+
+    def key(self, state: BackgammonState) -> str:
+        return f"{state.position_id()}:{state.dice[0]}{state.dice[-1]}:{self.ply}"
+
+    def value(self, state: BackgammonState, indices: list[int]) -> dict[int, float]:
+        """The judge's value (mover's view) of the plays `indices` at `state`, asking gnubg for the missing ones."""
+        got = self.values.setdefault(self.key(state), {})
+        plays = state.plays()
+        missing = [i for i in indices if str(i) not in got]
+        boards, where = [], []
+        for i in missing:
+            after = plays[i].afterstate
+            if game_over(after):
+                got[str(i)] = game_points(after, state.current_player)
+            else:
+                boards.append(gnubg_board(after))
+                where.append(i)
+        if boards:
+            for i, e in zip(where, self.gnubg.equities(boards, eval_context(ply=self.ply)), strict=True):
+                got[str(i)] = -float(e)
+        return {i: got[str(i)] for i in indices}
+
+    def prepare(self, state: BackgammonState) -> None:
+        """Value the 0-ply best `top` plays within 0.16 at the judge's ply (once per position)."""
+        got = self.values.setdefault(self.key(state), {})
+        if "_prepared" in got:
+            return
+        plays = state.plays()
+        base = self.gnubg.equities(
+            [gnubg_board(t.afterstate) for t in plays if not game_over(t.afterstate)], eval_context(ply=0)
+        )
+        it = iter(base)
+        eq0 = [
+            game_points(t.afterstate, state.current_player) if game_over(t.afterstate) else -float(next(it))
+            for t in plays
+        ]
+        best = max(eq0)
+        order = sorted(range(len(plays)), key=lambda i: -eq0[i])
+        self.value(state, [i for i in order if eq0[i] >= best - 0.16][: self.top])
+        got["_prepared"] = 1.0
+
+    def best(self, state: BackgammonState) -> float:
+        """The best judged value at `state`."""
+        return max(v for k, v in self.values[self.key(state)].items() if not k.startswith("_"))
+
+    def save(self) -> None:
+        if self.cache:
+            tmp = self.cache.with_suffix(".tmp")
+            tmp.write_text(json.dumps(self.values))
+            os.replace(tmp, self.cache)
+
+
+def play_index(state: BackgammonState, actions: tuple[int, ...]) -> int:
+    """The index in `state.plays()` of the play made by `actions`."""
+    for i, t in enumerate(state.plays()):
+        if tuple(t.actions) == tuple(actions):
+            return i
+    raise ValueError(f"play {actions} is not one of the {len(state.plays())} distinct plays")
+
+
+def _mean(xs: list[float]) -> float:
+    return statistics.mean(xs) if xs else math.nan
+
+
+def main() -> None:
+    """Judge the positions, score each agent, print the table."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--db", type=Path, required=True, help="an arena database of backgammon games")
+    p.add_argument("--positions", type=int, default=400)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--judge-ply", type=int, default=2)
+    p.add_argument("--judge-top", type=int, default=5, help="plays re-valued at the judge's ply (of those within 0.16)")
+    p.add_argument("--cache", type=Path, default=None, help="JSON file of judged plays, reused across runs")
+    p.add_argument("--agents", nargs="+", required=True)
+    args = p.parse_args()
+    torch_threads(1)
+    game = games.make("backgammon")
+    states = load_states(args.db, sample_positions(args.db, args.positions, args.seed))
+    gnubg = Gnubg(timeout=600.0)
+    judge = Judge(gnubg, args.judge_ply, args.judge_top, args.cache)
+    t0 = time.perf_counter()
+    for s in states:
+        judge.prepare(s)
+    judge.save()
+    print(f"{len(states)} positions judged by gnubg {args.judge_ply}-ply ({time.perf_counter() - t0:.0f} s new)")
+    losses: dict[str, list[float]] = {}
+    cpu: dict[str, float] = {}
+    for spec in args.agents:
+        agent = make_agent(spec, game, seed=args.seed)
+        t = time.process_time()
+        picks = [play_index(s, tuple(agent.choose_turn(s))) for s in states]
+        cpu[spec] = (time.process_time() - t) / len(states)
+        losses[spec] = [judge.best(s) - judge.value(s, [i])[i] for s, i in zip(states, picks, strict=True)]
+        judge.save()
+    gnubg.close()
+    race = [game.position_class(s) == 1 for s in states]
+    print(f"{sum(race)} of the {len(states)} positions are races (no contact)")
+    first = args.agents[0]
+    print(
+        f"{'agent':50s} {'mEq/move':>9s} {'±se':>6s} {'≥.04':>6s} {'≥.08':>6s} {'≥.16':>6s} {'CPU s/move':>10s} {'contact':>7s} {'race':>5s}  vs first"
+    )
+    for spec, ls in losses.items():
+        n = len(ls)
+        se = statistics.stdev(ls) / math.sqrt(n) if n > 1 else 0.0
+        share = [sum(x >= th - 1e-9 for x in ls) / n for th in (0.04, 0.08, 0.16)]
+        d = [a - b for a, b in zip(ls, losses[first], strict=True)]
+        dse = statistics.stdev(d) / math.sqrt(n) if n > 1 else 0.0
+        diff = "" if spec == first else f"{1000 * statistics.mean(d):+.1f} ± {1000 * dse:.1f}"
+        print(
+            f"{spec:50s} {1000 * statistics.mean(ls):9.1f} {1000 * se:6.1f} "
+            + " ".join(f"{100 * x:5.1f}%" for x in share)
+            + f" {cpu[spec]:10.3f} {1000 * _mean([x for x, r in zip(ls, race, strict=True) if not r]):7.1f}"
+            + f" {1000 * _mean([x for x, r in zip(ls, race, strict=True) if r]):5.1f}  {diff}"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -7,6 +7,7 @@ import select
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -14,6 +15,9 @@ import games
 from selfplay.agents import MinimaxAgent
 from selfplay.cli import main
 from selfplay.play import PlaySession, Seat, build_session, match_outcome
+
+# A fixed committed network for the traced match below, so shipping a new td:builtin leaves the trace valid.
+TD_225K = Path(__file__).resolve().parents[1] / "models" / "td-gnubg-225k.pt"
 
 
 def session(lines, opponent="minimax", you="first", game="tictactoe", seed=1, **kw):
@@ -384,14 +388,15 @@ def test_undo_goes_back_across_the_end_of_a_match_game():
 def test_watching_a_whole_match_game_after_game():
     # seed 11: O wins a doubled first game (0-2), so game 2 is the Crawford game; X wins it (1-2) and
     # doubles at once in game 3, as the trailer should after the Crawford game; O takes and wins the match
-    s, out = session([], game="backgammon,match=3", watch=["td:builtin,ply=0", "pubeval"], seed=11)
+    td = f"td:{TD_225K},ply=0"
+    s, out = session([], game="backgammon,match=3", watch=[td, "pubeval"], seed=11)
     assert s.run() == 0
     text = out.getvalue()
     assert "game 1 over: O (pubeval) wins 2 points (single)" in text
     assert "O (pubeval) 2; game 2 begins — the Crawford game (no doubling)" in text  # O reached 2 of 3 first
     crawford = text.split("the Crawford game")[1].split("game 2 over")[0]
     assert "): double" not in crawford  # nobody may double in the Crawford game
-    post = text.split("X (td:builtin,ply=0) 1, O (pubeval) 2; game 3 begins")[1]
-    assert "X (td:builtin,ply=0): double  (no double " in post and "O (pubeval): take" in post
+    post = text.split(f"X ({td}) 1, O (pubeval) 2; game 3 begins")[1]
+    assert f"X ({td}): double  (no double " in post and "O (pubeval): take" in post
     assert s.state.is_terminal() and s.state.score == (1, 4)
     assert "game over: O (pubeval) wins (single game, cube 2, 2 points); O wins the match 4-1" in text

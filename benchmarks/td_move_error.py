@@ -137,6 +137,35 @@ def play_index(state: BackgammonState, actions: tuple[int, ...]) -> int:
     raise ValueError(f"play {actions} is not one of the {len(state.plays())} distinct plays")
 
 
+def plot_curve(losses: dict[str, list[float]], out: Path) -> None:
+    """Mean loss (± 1 se) against the checkpoint's games, one line per run folder (td:RUN/checkpoints/iter-N.pt)."""
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    runs: dict[str, list[tuple[int, float, float]]] = {}
+    for spec, ls in losses.items():
+        path = Path(spec.split(":", 1)[1].split(",")[0])
+        if path.parent.name != "checkpoints" or not path.stem.startswith("iter-"):
+            continue
+        name = path.parent.parent.name + (" " + spec.split(",", 1)[1] if "," in spec else "")
+        se = statistics.stdev(ls) / math.sqrt(len(ls))
+        runs.setdefault(name, []).append((int(path.stem[5:]), 1000 * statistics.mean(ls), 1000 * se))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, pts in sorted(runs.items()):
+        pts.sort()
+        ax.errorbar([g for g, _, _ in pts], [m for _, m, _ in pts], yerr=[e for _, _, e in pts], marker="o", capsize=3,
+                    label=name)  # fmt: skip
+    ax.set_xlabel("self-play games")
+    ax.set_ylabel("equity lost per move (millipoints, gnubg judge)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    print(f"plot: {out}")
+
+
 def _mean(xs: list[float]) -> float:
     return statistics.mean(xs) if xs else math.nan
 
@@ -151,6 +180,9 @@ def main() -> None:
     p.add_argument("--judge-top", type=int, default=5, help="plays re-valued at the judge's ply (of those within 0.16)")
     p.add_argument("--cache", type=Path, default=None, help="JSON file of judged plays, reused across runs")
     p.add_argument("--agents", nargs="+", required=True)
+    p.add_argument(
+        "--plot", type=Path, default=None, help="PNG: mean loss against games played, one line per run folder"
+    )
     args = p.parse_args()
     torch_threads(1)
     game = games.make("backgammon")
@@ -191,6 +223,8 @@ def main() -> None:
             + f" {cpu[spec]:10.3f} {1000 * _mean([x for x, r in zip(ls, race, strict=True) if not r]):7.1f}"
             + f" {1000 * _mean([x for x, r in zip(ls, race, strict=True) if r]):5.1f}  {diff}"
         )
+    if args.plot:
+        plot_curve(losses, args.plot)
 
 
 if __name__ == "__main__":

@@ -34,7 +34,7 @@ import games
 from games.backgammon import BackgammonState
 from games.base import CHANCE
 from selfplay.agents import make_agent
-from selfplay.gnubg import Gnubg, _turn_start, eval_context, game_over, game_points, gnubg_board
+from selfplay.gnubg import Gnubg, GnubgError, _turn_start, eval_context, game_over, game_points, gnubg_board
 from training.threads import torch_threads
 
 
@@ -184,10 +184,15 @@ def main() -> None:
         "--plot", type=Path, default=None, help="PNG: mean loss against games played, one line per run folder"
     )
     args = p.parse_args()
+    if not args.db.is_file():
+        p.error(f"--db {args.db}: no such file (give an arena database of backgammon games)")
     torch_threads(1)
     game = games.make("backgammon")
-    states = load_states(args.db, sample_positions(args.db, args.positions, args.seed))
-    gnubg = Gnubg(timeout=600.0)
+    try:
+        states = load_states(args.db, sample_positions(args.db, args.positions, args.seed))
+        gnubg = Gnubg(timeout=600.0)
+    except (sqlite3.Error, ValueError, GnubgError) as e:
+        p.error(f"{args.db}: {e}")
     judge = Judge(gnubg, args.judge_ply, args.judge_top, args.cache)
     t0 = time.perf_counter()
     for s in states:

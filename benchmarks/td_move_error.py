@@ -34,7 +34,7 @@ import games
 from games.backgammon import BackgammonState
 from games.base import CHANCE
 from selfplay.agents import make_agent
-from selfplay.gnubg import Gnubg, GnubgError, _turn_start, eval_context, game_over, game_points, gnubg_board
+from selfplay.gnubg import Gnubg, GnubgAgent, GnubgError, _turn_start, eval_context, game_over, game_points, gnubg_board
 from training.threads import torch_threads
 
 
@@ -104,17 +104,9 @@ class Judge:
         got = self.values.setdefault(self.key(state), {})
         if "_prepared" in got:
             return
-        plays = state.plays()
-        base = self.gnubg.equities(
-            [gnubg_board(t.afterstate) for t in plays if not game_over(t.afterstate)], eval_context(ply=0)
-        )
-        it = iter(base)
-        eq0 = [
-            game_points(t.afterstate, state.current_player) if game_over(t.afterstate) else -float(next(it))
-            for t in plays
-        ]
+        eq0 = [value for _, value in GnubgAgent(ply=0, gnubg=self.gnubg).play_equities([state])[0]]
         best = max(eq0)
-        order = sorted(range(len(plays)), key=lambda i: -eq0[i])
+        order = sorted(range(len(eq0)), key=lambda i: -eq0[i])
         self.value(state, [i for i in order if eq0[i] >= best - 0.16][: self.top])
         got["_prepared"] = 1.0
 

@@ -143,6 +143,20 @@ def test_arena_ratings_are_ordered(tmp_path, capsys):
     assert "no agent of tictactoe matches --only gnubg*" in capsys.readouterr().err
 
 
+def test_ratings_pairs_print_each_head_to_head_with_points_per_game(tmp_path, capsys):
+    db = str(tmp_path / "a.sqlite")
+    argv = ["arena", "--game", "tictactoe", "--agents", "random", "minimax", "--games", "10", "--db", db]
+    assert main([*argv, "--no-progress"]) == 0
+    capsys.readouterr()
+    assert main(["ratings", "--db", db, "--pairs"]) == 0
+    line = capsys.readouterr().out.splitlines()[-1]
+    # minimax never loses a game of tic-tac-toe; a win scores 1 point, a draw 0
+    head, rest = line.split(": 10 games  +")
+    wins, draws, losses = (int(x.strip("=-")) for x in rest.split()[:3])
+    assert head == "minimax vs random" and losses == 0 and wins + draws == 10
+    assert f"wins {10 * wins:.1f}%" in rest and f"ppg +{wins / 10:.3f} ± " in rest
+
+
 def test_sprt_command_reaches_a_verdict(tmp_path, capsys):
     db = str(tmp_path / "a.sqlite")
     argv = ["arena", "sprt", "minimax", "random", "--game", "tictactoe", "--elo0", "0", "--elo1", "200"]

@@ -98,6 +98,32 @@ class Tally:
         return ppg_text(self.payoffs, self.pairs)
 
 
+def head_to_head(stored: Iterable[StoredGame]) -> dict[tuple[str, str], Tally]:
+    """Each pair of agents' games counted from the side of the first by name: {(a, b): Tally}.
+
+    Colour-swapped pairs are told apart by (run, pairing, pair), so games of different arena runs
+    never share a pair and the ppg error stays paired where every game has its partner.
+    """
+    tallies: dict[tuple[str, str], Tally] = {}
+    pair_ids: dict[tuple[object, ...], int] = {}
+    for g in stored:
+        a, b = sorted(g.agents)
+        if a == b:
+            continue
+        pair = None if g.pair is None else pair_ids.setdefault((g.run, g.pairing, g.pair), len(pair_ids))
+        tallies.setdefault((a, b), Tally()).add(g.agents.index(a), g.payoffs, pair)
+    return dict(sorted(tallies.items()))
+
+
+def format_head_to_head(tallies: dict[tuple[str, str], Tally]) -> str:
+    """One line per pair of agents: games, the first's W/D/L, win %, ppg ± one standard error."""
+    lines = ["head to head (from the first agent's side; ppg ± one standard error, paired by shared dice)"]
+    for (a, b), t in tallies.items():
+        n = t.wins + t.draws + t.losses
+        lines.append(f"{a} vs {b}: {n} games  {t.text()}  wins {100 * t.wins / n:.1f}%  {t.ppg()}")
+    return "\n".join(lines)
+
+
 def ratings_by_step(
     store: Store, game_name: str, marker: re.Pattern[str], anchor: str = "random"
 ) -> tuple[dict[int, tuple[float, float]], dict[str, tuple[float, float]]]:

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from selfplay.arena import ratings
+from selfplay.arena.evaluate import format_head_to_head, head_to_head
 from selfplay.arena.store import Store
 from selfplay.commands.gamearg import add_game_argument
 
@@ -22,6 +23,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="leave out games an agent forfeited by raising an error (a bug in code, not a move or time loss)",
     )
     p.add_argument("--first-move-advantage", action="store_true", help="fit a first-player advantage too")
+    p.add_argument(
+        "--pairs",
+        action="store_true",
+        help="also print each pair of agents' head-to-head result: W/D/L, win %%, points per game ± error",
+    )
     p.add_argument("--plot", metavar="PNG", help="draw each agent's rating over time (needs --game)")
     p.add_argument(
         "--only",
@@ -70,6 +76,13 @@ def run(args: argparse.Namespace) -> int:
             if args.only and not any(ratings.matches(r.agent, args.only) for r in table.ratings):
                 raise ValueError(f"no agent of {name} matches --only {' '.join(args.only)}")
             print(ratings.format_table(table, args.only))
+            if args.pairs:
+                shown = {
+                    k: t
+                    for k, t in head_to_head(stored).items()
+                    if ratings.matches(k[0], args.only) or ratings.matches(k[1], args.only)
+                }
+                print(format_head_to_head(shown))
         if args.plot:
             ratings.plot_history(store, args.game, args.plot, anchor=table.anchor, only=args.only, games=stored)
             print(f"plot: {args.plot}")

@@ -38,35 +38,21 @@ from selfplay.gnubg import Gnubg, GnubgAgent, GnubgError, _turn_start, eval_cont
 from training.threads import torch_threads
 
 
-def sample_positions(db: Path, n: int, seed: int) -> list[tuple[int, int]]:
-    """(game row id, step index) of `n` turn starts drawn from the database's games (≥ 2 distinct plays)."""
+def sample_states(db: Path, n: int, seed: int) -> list[BackgammonState]:
+    """`n` turn starts (≥ 2 distinct plays) drawn with `seed` from the database's games, replayed once."""
     game = games.make("backgammon")
     con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
     rows = con.execute("select id, actions from games order by id").fetchall()
     con.close()
-    found: list[tuple[int, int]] = []
+    found: list[tuple[int, int, BackgammonState]] = []  # (game id, step, state), in replay order
     for gid, actions in rows:
         state = game.initial_state()
         for k, a in enumerate(json.loads(actions)):
             if state.current_player != CHANCE and _turn_start(state) and len(state.plays()) >= 2:
-                found.append((gid, k))
+                found.append((gid, k, state))
             state = state.apply(a)
-    return sorted(random.Random(seed).sample(found, min(n, len(found))))
-
-
-def load_states(db: Path, where: list[tuple[int, int]]) -> list[BackgammonState]:
-    """The states at (game id, step) in the database's games."""
-    game = games.make("backgammon")
-    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
-    actions = dict(con.execute("select id, actions from games").fetchall())
-    con.close()
-    out = []
-    for gid, k in where:
-        state = game.initial_state()
-        for a in json.loads(actions[gid])[:k]:
-            state = state.apply(a)
-        out.append(state)
-    return out
+    drawn = random.Random(seed).sample(range(len(found)), min(n, len(found)))
+    return [found[i][2] for i in sorted(drawn)]
 
 
 class Judge:
@@ -181,7 +167,7 @@ def main() -> None:
     torch_threads(1)
     game = games.make("backgammon")
     try:
-        states = load_states(args.db, sample_positions(args.db, args.positions, args.seed))
+        states = sample_states(args.db, args.positions, args.seed)
         gnubg = Gnubg(timeout=600.0)
     except (sqlite3.Error, ValueError, GnubgError) as e:
         p.error(f"{args.db}: {e}")

@@ -121,3 +121,35 @@ def test_td_trains_on_a_game_spec_and_resume_keeps_its_options(tmp_path, capsys)
     assert main([*argv, "--game", "backgammon", "--resume", "--games", "4"]) == 2
     assert "is for backgammon with options {'scoring': 'gammons', 'match': 1}, not --game backgammon" in (
         capsys.readouterr().err)  # fmt: skip
+
+
+def test_td_init_forks_a_new_run_from_a_network_with_its_config_and_game_count(tmp_path, capsys):
+    import torch
+
+    from training import checkpoints
+
+    source = tmp_path / "source"
+    assert main([*RUNS["td"], "--out", str(source), "--set", "alpha=0.05", "--set", "lam=0.3", "--no-progress"]) == 0
+    shipped = tmp_path / "net.pt"
+    assert main([*RUNS["td"], "--out", str(source), "--resume", "--export", str(shipped), "--export-from",
+                 str(source / "checkpoints" / "iter-00000002.pt"), "--no-progress"]) == 0  # fmt: skip
+    assert "(from " in capsys.readouterr().out
+    fork = tmp_path / "fork"
+    argv = ["train", "td", "--game", "tictactoe", "--out", str(fork), "--init", str(shipped), "--games", "6",
+            "--eval-every", "2", "--eval-games", "2", "--no-progress"]  # fmt: skip
+    assert main(argv) == 0
+    first = checkpoints.load(fork / "checkpoints" / "iter-00000002.pt")  # its opening row: the network it forked
+    start = torch.load(shipped, weights_only=True)
+    assert all(torch.equal(first["model"][k], v) for k, v in start["model"].items())
+    assert first["step"] == 2 and checkpoints.load(fork / "latest.pt")["step"] == 6
+    saved = (fork / "config.toml").read_text()  # hidden 4, α and λ come from the network; --games from the flag
+    assert "hidden = [4]" in saved and "alpha = 0.05" in saved and "lam = 0.3" in saved and "games = 6" in saved
+    capsys.readouterr()
+    assert main([*argv[:-1], "--resume", "--no-progress"]) == 2
+    assert "--init starts a new run" in capsys.readouterr().err
+    assert main(["train", "td", "--game", "backgammon", "--out", str(tmp_path / "bg"), "--init", str(shipped)]) == 2
+    err = capsys.readouterr().err
+    assert "trained on" in err or "tictactoe" in err
+    assert err.count("\n") == 1
+    assert main([*RUNS["td"], "--out", str(tmp_path / "x"), "--export-from", str(shipped)]) == 2
+    assert "--export-from and --play-defaults need --export PT" in capsys.readouterr().err

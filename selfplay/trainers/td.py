@@ -18,7 +18,7 @@ from games.spec import game_spec, make_game
 from selfplay.commands.gamearg import add_game_argument
 from training import config
 
-EPILOG = f"Config precedence: {config.PRECEDENCE}."
+EPILOG = f"Config precedence: {config.PRECEDENCE} (--init: the network's own config in the saved one's place)."
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -44,8 +44,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     config.add_flags(p, TDConfig, also=("hidden", "eval_opponents"))
     config.add_set_option(p, "lam=0.8")
     p.add_argument("--resume", action="store_true", help="continue OUT/latest.pt exactly (--games is the new total)")
+    p.add_argument(
+        "--init",
+        metavar="PT",
+        default=None,
+        help="a new run forked from this td network (its config and game count; fresh traces, dice from --seed), "
+        "e.g. training/data/td-backgammon.pt; --games is the total",
+    )
     p.add_argument("--db", default=None, help="arena database for the evaluation games (default OUT/arena.sqlite)")
     p.add_argument("--export", metavar="PT", help="afterwards, write the final network alone (no traces) to PT")
+    p.add_argument(
+        "--export-from",
+        metavar="CHECKPOINT",
+        default=None,
+        help="with --export: the checkpoint to export (default OUT/latest.pt), e.g. OUT/checkpoints/iter-00350000.pt",
+    )
     p.add_argument(
         "--play-defaults",
         metavar="OPTIONS",
@@ -67,6 +80,11 @@ def build_config(args: argparse.Namespace) -> dict[str, Any]:
 
     saved = run_folder(args) / "config.toml"
     layers = [config.load_toml(saved)] if args.resume and saved.is_file() else []
+    if args.init:
+        from training import checkpoints
+        from training.td import KIND
+
+        layers.append(dict(checkpoints.load(args.init, kind=KIND).get("config") or {}))
     if args.config:
         layers.append(config.load_toml(args.config))
     return config.resolve(TDConfig, layers, config.flag_values(args), args.set)
@@ -97,6 +115,10 @@ def run(args: argparse.Namespace) -> int:
     single_threaded()
     game = make_game(args.game)
     out = run_folder(args)
+    if args.init and args.resume:
+        raise ValueError("--init starts a new run from a network; --resume continues OUT's: give one of them")
+    if (args.export_from or args.play_defaults) and not args.export:
+        raise ValueError("--export-from and --play-defaults need --export PT")
     RunFolder(out).check(args.resume)  # before anything is written
     cfg = TDConfig.from_dict(build_config(args))
     cfg.check()
@@ -108,6 +130,12 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"the run in {out} is for {game.name} with options {latest.get('game_options')}, "
                              f"not --game {args.game}")  # fmt: skip
         start = int(latest["step"])
+    if args.init:
+        source = checkpoints.load(args.init, kind=KIND, game=game.name)
+        if dict(source.get("game_options") or {}) != dict(game.options):
+            raise ValueError(f"--init {args.init} was trained on {game.name} with options {source.get('game_options')}, "
+                             f"not --game {args.game}")  # fmt: skip
+        start = int(source["step"])
     bar = tqdm(total=cfg.games, initial=min(start, cfg.games), disable=args.no_progress, unit="game", smoothing=0.05)
     keys = [f"{label(s)}_score" for s in cfg.eval_opponents]
 
@@ -121,10 +149,11 @@ def run(args: argparse.Namespace) -> int:
             tqdm.write(json.dumps(row))
 
     evaluate = make_evaluator(game, cfg, out, args.db, progress=not args.no_progress)
-    last = train(game, cfg, out, resume=args.resume, evaluate=evaluate, progress=progress)
+    last = train(game, cfg, out, resume=args.resume, evaluate=evaluate, progress=progress, init=args.init)
     bar.close()
     if args.export:
-        print(f"exported: {export_network(out / 'latest.pt', args.export, game, args.play_defaults)}")
+        src = args.export_from or out / "latest.pt"
+        print(f"exported: {export_network(src, args.export, game, args.play_defaults)} (from {src})")
     print(
         f"{game.name}: {last['games']} games, {last.get('turns', 0)} turns, "
         f"{last.get('turns_per_s', 0):.0f} turns/s -> td:{out / 'latest.pt'} (best: td:{out / 'best.pt'})"

@@ -73,16 +73,25 @@ def train(
     evaluate: Evaluator | None = None,
     progress: Progress | None = None,
     evaluate_runs: bool = True,
+    init: str | Path | None = None,
 ) -> dict[str, Any]:
     """Self-play until cfg.games games, checkpointing (and evaluating, given `evaluate`) every cfg.eval_every.
 
     Returns the last metrics row. `evaluate_runs=False` writes latest.pt only (no checkpoints, no rows).
     Without `evaluate`, rows carry no match results and best.pt follows the latest checkpoint.
+    `init` (a new run only): start from that checkpoint's network and game counts (a fork: fresh traces,
+    dice from cfg.seed), evaluated first as the run's opening row.
     """
     cfg.check()
+    if init is not None and resume:
+        raise ValueError("init starts a new run from a network; resume continues this one: give one")
     run = RunFolder(out, width=8).open(resume)
     if resume:
         net, head, td, rng, games_done, turns_done = restore_run(run.latest, game, cfg)
+    elif init is not None:
+        net, head, td, _, games_done, turns_done = restore_run(init, game, cfg)
+        td.reset()
+        rng = random.Random(cfg.seed)
     else:
         net, head = build_network(game, cfg)
         td, rng, games_done, turns_done = TDLambda(net, head, cfg.lam, cfg.gamma), random.Random(cfg.seed), 0, 0
@@ -101,7 +110,7 @@ def train(
             progress(0, row)
         return row
 
-    if games_done == 0 and evaluate_runs:
+    if (games_done == 0 or init is not None) and evaluate_runs:
         last = checkpoint_and_evaluate(0.0)
     pool = worker_pool(game, cfg) if cfg.workers > 1 else None  # one worker: this process, whatever the backend
     setup = worker_setup(game, cfg)

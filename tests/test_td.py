@@ -119,6 +119,27 @@ def test_lazy_traces_equal_the_textbook_recursion_for_every_output(sparse):
     assert np.allclose(net.flat, ref_flat, atol=1e-4)  # float32 weights against a float64 trace: ~2e-5 apart
 
 
+def test_widened_network_computes_the_same_values_by_hand_and_on_random_inputs():
+    from training.td.network import widened
+
+    net = tiny_net()
+    wide = widened(net, [3], np.random.default_rng(0))
+    assert wide.sizes == [2, 3, 1]
+    x = np.array([[1.0, 2.0]], dtype=np.float32)
+    h = [sig(0.5 - 0.5 + 0.1), sig(0.125 + 1.5 - 0.2)]  # the hand-written tiny_net's hidden units
+    assert wide.forward_np(x)[-1][0, 0] == pytest.approx(sig(1.0 * h[0] - 0.5 * h[1] + 0.05), abs=1e-6)
+    copied = int(np.flatnonzero((wide.W[0][2] == wide.W[0][:2]).all(axis=1))[0])  # the unit the new one copies
+    shares = wide.W[1][0, [copied, 2]]
+    assert shares.sum() == pytest.approx(net.W[1][0, copied], abs=1e-6) and shares[0] != shares[1]  # split apart
+    deep = TDNetwork(12, [5, 4], 6, "tanh")
+    deep.init_weights(np.random.default_rng(1), 1.0)
+    X = np.random.default_rng(2).uniform(0, 1, (50, 12)).astype(np.float32)
+    wider = widened(deep, [9, 7], np.random.default_rng(3))
+    assert np.allclose(wider.forward_np(X)[-1], deep.forward_np(X)[-1], atol=1e-6)
+    with pytest.raises(ValueError, match="none narrower"):
+        widened(deep, [4, 4], np.random.default_rng(0))
+
+
 def test_player_one_sees_the_complement_and_moves_the_other_way():
     net, head = tiny_net(), Head("win", 1.0)
     x = np.array([[1.0, 1.0]], np.float32)

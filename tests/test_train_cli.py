@@ -5,8 +5,10 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import games
 from selfplay.cli import build_parser, main
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
@@ -144,7 +146,20 @@ def test_td_init_forks_a_new_run_from_a_network_with_its_config_and_game_count(t
     assert first["step"] == 2 and checkpoints.load(fork / "latest.pt")["step"] == 6
     saved = (fork / "config.toml").read_text()  # hidden 4, α and λ come from the network; --games from the flag
     assert "hidden = [4]" in saved and "alpha = 0.05" in saved and "lam = 0.3" in saved and "games = 6" in saved
+    wide = tmp_path / "wide"  # a wider --hidden widens the network it forks, keeping its values
+    assert main([*argv[:5], str(wide), *argv[6:], "--hidden", "7", "--games", "2"]) == 0
+    widened = checkpoints.load(wide / "checkpoints" / "iter-00000002.pt")
+    assert widened["model"]["layers.0.weight"].shape == (7, 18)
+    from training.td import load_checkpoint
+    from training.td.lookahead import evaluate_states
+
+    game = games.make("tictactoe")
+    states = [game.initial_state().apply(a) for a in range(9)]
+    values = [evaluate_states(*load_checkpoint(p, game)[:2], states, 0)[0] for p in (shipped, wide / "latest.pt")]
+    assert np.allclose(values[0], values[1], atol=1e-5)
     capsys.readouterr()
+    assert main([*argv[:5], str(tmp_path / "narrow"), *argv[6:], "--hidden", "3"]) == 2
+    assert "only to as many layers, none narrower" in capsys.readouterr().err
     assert main([*argv[:-1], "--resume", "--no-progress"]) == 2
     assert "--init starts a new run" in capsys.readouterr().err
     assert main(["train", "td", "--game", "backgammon", "--out", str(tmp_path / "bg"), "--init", str(shipped)]) == 2

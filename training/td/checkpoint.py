@@ -8,6 +8,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from games import Game
@@ -16,7 +17,7 @@ from training import checkpoints
 from training.td.config import TDConfig
 from training.td.heads import Head
 from training.td.learner import TDLambda
-from training.td.network import TDNetwork, copy_as_race, input_size
+from training.td.network import TDNetwork, copy_as_race, input_size, widened
 
 KIND = "td"
 ENCODING = 1  # bump when the network input changes meaning
@@ -131,6 +132,29 @@ def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults:
     steps, turns = int(payload["step"]), int(payload["extra"].get("turns", 0))
     trained = net.encoder or game  # its own game's options (features), whatever game it is exported for
     return save_checkpoint(dest, trained, net, cfg, steps, turns, slim=True, play_defaults=defaults)
+
+
+def fork_network(path: str | Path, game: Game, cfg: TDConfig) -> tuple[TDNetwork, Head, int, int]:
+    """A new run's start from a td checkpoint: (net, head, games, turns) — its network, widened to cfg.hidden if wider.
+
+    The head and activation must match; wider hidden layers keep the function (`widened`, seeded by cfg.seed).
+    """
+    net, head, saved, payload = load_checkpoint(path, game)
+    for name in ("activation", "outputs"):
+        if getattr(saved, name) != getattr(cfg, name):
+            raise checkpoints.CheckpointError(
+                f"{path} has {name}={getattr(saved, name)!r}, the config asks for {getattr(cfg, name)!r}"
+            )
+    if list(saved.hidden) != list(cfg.hidden):
+        try:
+            net = widened(net, cfg.hidden, np.random.default_rng(cfg.seed))
+        except ValueError as e:
+            raise checkpoints.CheckpointError(f"{path} has hidden={list(saved.hidden)}: {e}") from None
+    if net.race is not None and not cfg.race_net:
+        raise checkpoints.CheckpointError(f"{path} has a race network; the config asks for none (race_net = false)")
+    if cfg.race_net and net.race is None:
+        net.race = copy_as_race(net)
+    return net, head, int(payload["step"]), int(payload.get("extra", {}).get("turns", 0))
 
 
 def restore_run(

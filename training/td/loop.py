@@ -25,7 +25,7 @@ from games import Game
 from training.config import to_toml
 from training.evaluation import EvalReport, EvalRequest, Evaluator, Opponent
 from training.run import RunFolder
-from training.td.checkpoint import restore_run, save_checkpoint
+from training.td.checkpoint import fork_network, restore_run, save_checkpoint
 from training.td.config import TDConfig
 from training.td.game import self_play_game
 from training.td.learner import TDLambda
@@ -80,7 +80,7 @@ def train(
     Returns the last metrics row. `evaluate_runs=False` writes latest.pt only (no checkpoints, no rows).
     Without `evaluate`, rows carry no match results and best.pt follows the latest checkpoint.
     `init` (a new run only): start from that checkpoint's network and game counts (a fork: fresh traces,
-    dice from cfg.seed), evaluated first as the run's opening row.
+    dice from cfg.seed; wider cfg.hidden widens it, same function), evaluated first as the run's opening row.
     """
     cfg.check()
     if init is not None and resume:
@@ -89,9 +89,8 @@ def train(
     if resume:
         net, head, td, rng, games_done, turns_done = restore_run(run.latest, game, cfg)
     elif init is not None:
-        net, head, td, _, games_done, turns_done = restore_run(init, game, cfg)
-        td.reset()
-        rng = random.Random(cfg.seed)
+        net, head, games_done, turns_done = fork_network(init, game, cfg)
+        td, rng = TDLambda(net, head, cfg.lam, cfg.gamma), random.Random(cfg.seed)
     else:
         net, head = build_network(game, cfg)
         td, rng, games_done, turns_done = TDLambda(net, head, cfg.lam, cfg.gamma), random.Random(cfg.seed), 0, 0

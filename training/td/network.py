@@ -164,3 +164,40 @@ def copy_as_race(net: TDNetwork) -> TDNetwork:
     race.flat[...] = net.flat
     race.encoder = net.encoder
     return race
+
+
+def widened(net: TDNetwork, hidden: Sequence[int], rng: np.random.Generator, spread: float = 0.01) -> TDNetwork:
+    """`net` with wider hidden layers that computes the same function (Net2WiderNet, Chen et al. 2016).
+
+    Each new unit of a layer copies a random old unit's incoming weights and bias; the outgoing weights of
+    a unit and its copies are its old ones shared out among them, each share moved by a zero-sum offset
+    (normal, `spread` × the weight's scale) so the copies learn apart — the copies' activations are equal,
+    so the offsets cancel and the outputs do not change (up to float rounding). Same depth, no layer narrower.
+    """
+    old = net.sizes[1:-1]
+    if len(hidden) != len(old) or any(h < o for h, o in zip(hidden, old, strict=True)):
+        raise ValueError(
+            f"can widen hidden layers {list(old)} only to as many layers, none narrower; got {list(hidden)}"
+        )
+    W = [w.astype(np.float64) for w in net.W]
+    b = [x.astype(np.float64) for x in net.b]
+    for i, (width, was) in enumerate(zip(hidden, old, strict=True)):
+        src = np.concatenate([np.arange(was), rng.integers(0, was, width - was)])  # [width]: the unit each copies
+        counts = np.bincount(src, minlength=was)  # [was]
+        W[i], b[i] = W[i][src], b[i][src]
+        out = W[i + 1][:, src] / counts[src]  # [next, width]
+        scale = spread * (np.abs(out).mean() or 1.0)
+        for unit in np.flatnonzero(counts > 1):
+            group = np.flatnonzero(src == unit)
+            offsets = rng.normal(0.0, scale, (out.shape[0], len(group)))
+            out[:, group] += offsets - offsets.mean(axis=1, keepdims=True)
+        W[i + 1] = out
+    wide = TDNetwork(net.sizes[0], hidden, net.sizes[-1], net.activation)
+    for dst, w in zip(wide.W, W, strict=True):
+        dst[...] = w
+    for dst, x in zip(wide.b, b, strict=True):
+        dst[...] = x
+    wide.encoder, wide.exact = net.encoder, net.exact
+    if net.race is not None:
+        wide.race = widened(net.race, hidden, rng, spread)
+    return wide

@@ -134,13 +134,10 @@ def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults:
     return save_checkpoint(dest, trained, net, cfg, steps, turns, slim=True, play_defaults=defaults)
 
 
-def fork_network(path: str | Path, game: Game, cfg: TDConfig) -> tuple[TDNetwork, Head, int, int]:
-    """A new run's start from a td checkpoint: (net, head, games, turns) — its network, widened to cfg.hidden if wider.
-
-    The head and activation must match; wider hidden layers keep the function (`widened`, seeded by cfg.seed).
-    """
+def _network_for(path: str | Path, game: Game, cfg: TDConfig, widen: bool) -> tuple[TDNetwork, Head, dict[str, Any]]:
+    """(net, head, payload) of a checkpoint, fitted to `cfg`: the architecture must match (`widen`: or be narrower)."""
     net, head, saved, payload = load_checkpoint(path, game)
-    for name in ("activation", "outputs"):
+    for name in ("activation", "outputs") if widen else ("hidden", "activation", "outputs"):
         if getattr(saved, name) != getattr(cfg, name):
             raise checkpoints.CheckpointError(
                 f"{path} has {name}={getattr(saved, name)!r}, the config asks for {getattr(cfg, name)!r}"
@@ -152,8 +149,17 @@ def fork_network(path: str | Path, game: Game, cfg: TDConfig) -> tuple[TDNetwork
             raise checkpoints.CheckpointError(f"{path} has hidden={list(saved.hidden)}: {e}") from None
     if net.race is not None and not cfg.race_net:
         raise checkpoints.CheckpointError(f"{path} has a race network; the config asks for none (race_net = false)")
-    if cfg.race_net and net.race is None:
+    if cfg.race_net and net.race is None:  # the run adds one: it starts as the contact network
         net.race = copy_as_race(net)
+    return net, head, payload
+
+
+def fork_network(path: str | Path, game: Game, cfg: TDConfig) -> tuple[TDNetwork, Head, int, int]:
+    """A new run's start from a td checkpoint: (net, head, games, turns) — its network, widened to cfg.hidden if wider.
+
+    The head and activation must match; wider hidden layers keep the function (`widened`, seeded by cfg.seed).
+    """
+    net, head, payload = _network_for(path, game, cfg, widen=True)
     return net, head, int(payload["step"]), int(payload.get("extra", {}).get("turns", 0))
 
 
@@ -161,17 +167,7 @@ def restore_run(
     path: str | Path, game: Game, cfg: TDConfig
 ) -> tuple[TDNetwork, Head, TDLambda, random.Random, int, int]:
     """Everything to continue a run exactly: (net, head, td, rng, games, turns); the architecture must match."""
-    net, head, saved, payload = load_checkpoint(path, game)
-    arch = ("hidden", "activation", "outputs")
-    for name in arch:
-        if getattr(saved, name) != getattr(cfg, name):
-            raise checkpoints.CheckpointError(
-                f"{path} has {name}={getattr(saved, name)!r}, the config asks for {getattr(cfg, name)!r}"
-            )
-    if net.race is not None and not cfg.race_net:
-        raise checkpoints.CheckpointError(f"{path} has a race network; the config asks for none (race_net = false)")
-    if cfg.race_net and net.race is None:  # the run adds one: it starts as the contact network
-        net.race = copy_as_race(net)
+    net, head, payload = _network_for(path, game, cfg, widen=False)
     extra = payload.get("extra", {})
     td = TDLambda(net, head, cfg.lam, cfg.gamma)
     for e, saved_e in zip(td.traces, extra.get("traces", []), strict=False):

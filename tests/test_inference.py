@@ -122,17 +122,43 @@ def test_server_returns_exactly_what_a_direct_inference_pass_returns(server_of, 
     assert np.allclose(p.sum(axis=1), 1.0, atol=1e-5) and (p[~mask] < 1e-6).all()
 
 
+def rows_computed_alike(rows: int = 32) -> bool:
+    """Whether this CPU gives a row of the server's network the same bits wherever it sits in one pass.
+
+    True on the Intel machine the server was built on; on an AMD EPYC machine (2026-12-21) 4 of 32
+    positions got other last bits at other rows of one fixed-size pass.
+    """
+    obs, mask = encode(positions(rows, seed=2))
+    for seed in range(3):
+        torch.manual_seed(seed)
+        forward = InferenceNet(make_net(TTT, config().net).eval(), "cpu")
+        p, v = forward(obs, mask)
+        for k in range(rows):
+            one_o, one_m = np.zeros_like(obs), np.zeros_like(mask)
+            one_o[0], one_m[0] = obs[k], mask[k]
+            p1, v1 = forward(one_o, one_m)
+            if p1[0].tobytes() != p[k].tobytes() or v1[0].tobytes() != v[k].tobytes():
+                return False
+    return True
+
+
 def test_a_fixed_batch_answer_does_not_depend_on_what_shares_the_pass(server_of, one_torch_thread):
     # With fixed_batch each pass has max_batch rows, so a position's output is a function of the
-    # position alone: the ground truth is asking for each position by itself.
+    # position alone (to the bit where the CPU computes every row of a pass alike, else to rounding):
+    # the ground truth is asking for each position by itself.
     states = positions(30, seed=1)
     obs, mask = encode(states)
     c = client(server_of("selfplay.max_batch=32"))
     alone = [c.infer(obs[i : i + 1], mask[i : i + 1]) for i in range(30)]
+    exact = rows_computed_alike()
     for order in (np.arange(30), np.random.default_rng(5).permutation(30)):
         p, v = c.infer(obs[order], mask[order])
         for row, i in enumerate(order):
-            assert p[row].tobytes() == alone[i][0].tobytes() and v[row].tobytes() == alone[i][1].tobytes()
+            assert np.allclose(p[row], alone[i][0], rtol=1e-5, atol=1e-7) and np.allclose(
+                v[row], alone[i][1], rtol=1e-5
+            )
+            if exact:
+                assert p[row].tobytes() == alone[i][0].tobytes() and v[row].tobytes() == alone[i][1].tobytes()
 
 
 def test_new_weights_take_effect_at_load(server_of, one_torch_thread):

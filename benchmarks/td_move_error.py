@@ -44,15 +44,15 @@ def sample_states(db: Path, n: int, seed: int) -> list[BackgammonState]:
     con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
     rows = con.execute("select id, actions from games order by id").fetchall()
     con.close()
-    found: list[tuple[int, int, BackgammonState]] = []  # (game id, step, state), in replay order
-    for gid, actions in rows:
+    found: list[BackgammonState] = []  # in replay order: by game id, then step
+    for _, actions in rows:
         state = game.initial_state()
-        for k, a in enumerate(json.loads(actions)):
+        for a in json.loads(actions):
             if state.current_player != CHANCE and _turn_start(state) and len(state.plays()) >= 2:
-                found.append((gid, k, state))
+                found.append(state)
             state = state.apply(a)
     drawn = random.Random(seed).sample(range(len(found)), min(n, len(found)))
-    return [found[i][2] for i in sorted(drawn)]
+    return [found[i] for i in sorted(drawn)]
 
 
 class Judge:

@@ -76,7 +76,7 @@ from itertools import chain
 
 import numpy as np
 
-from games.backgammon_features import NUM_FEATURES, hand_features
+from games.backgammon_features import NUM_EXTENDED, NUM_FEATURES, extended_features, hand_features
 from games.base import (
     CHANCE,
     TERMINAL,
@@ -223,7 +223,9 @@ def _depth(me: list[int], blk: Sequence[bool], d: int, k: int, top: int = 25) ->
     return best
 
 
-FEATURE_SETS = ("none", "hand")  # the observation option: games/backgammon_features.py
+FEATURE_SETS = ("none", "hand", "extended")  # the observation option: games/backgammon_features.py
+_FEATURE_UNITS = {"none": 0, "hand": NUM_FEATURES, "extended": NUM_EXTENDED}
+_FEATURE_FUNCTIONS = {"hand": hand_features, "extended": extended_features}
 
 
 def check_scoring(scoring: str) -> None:
@@ -275,12 +277,11 @@ class Backgammon(Game):
         self._set_features(features)
 
     def _set_features(self, features: str) -> None:
-        """The observation option: 'none' (Tesauro's units) or 'hand' (19 hand features after them)."""
+        """The observation option: 'none' (Tesauro's units), 'hand' (19 hand features after them), 'extended' (41)."""
         if features not in FEATURE_SETS:
             raise ValueError(f"backgammon option features must be one of {', '.join(FEATURE_SETS)}, got {features!r}")
         self.features = features
-        extra = NUM_FEATURES if features == "hand" else 0
-        self.observation_shape = (type(self).observation_shape[0] + extra,)
+        self.observation_shape = (type(self).observation_shape[0] + _FEATURE_UNITS[features],)
 
     def initial_state(self) -> BackgammonState:
         """The standard start, at the opening roll (a chance node)."""
@@ -303,8 +304,8 @@ class Backgammon(Game):
             out[i, 196 if s._turn == player else 197] = float(s._turn >= 0)
             for d in s.dice:
                 out[i, 197 + d] += 1.0
-        if self.features == "hand":
-            return np.concatenate([out, hand_features(boards)], axis=1)
+        if self.features != "none":
+            return np.concatenate([out, _FEATURE_FUNCTIONS[self.features](boards)], axis=1)
         return out
 
     def position_class(self, state: State) -> int:
@@ -990,9 +991,9 @@ class BackgammonState(State):
         for d in self.dice:
             dice[d - 1] += 1.0
         v.extend(dice)
-        if self.game.features == "hand":
+        if self.game.features != "none":
             boards = np.array([[own, opp]], dtype=np.uint8)  # [1, 2, 26]
-            v.extend(hand_features(boards)[0].tolist())
+            v.extend(_FEATURE_FUNCTIONS[self.game.features](boards)[0].tolist())
         return np.array(v, dtype=np.float32)
 
     def key(self) -> tuple:

@@ -170,3 +170,110 @@ def hand_features(boards: np.ndarray) -> np.ndarray:
     own, opp = boards[:, 0, :], boards[:, 1, :]
     both, rear = _sides(np.concatenate([own, opp]), np.concatenate([opp, own]))  # [2N, 9]: own sides, then opp
     return np.concatenate([both[:n], both[n:], _contact(rear[:n], rear[n:])[:, None]], axis=1)
+
+
+# --- The extended set (`features="extended"`): the 19 above, then 11 more per side after GNU Backgammon's
+# contact inputs (Berliner's escapes and containment), each side from its owner's frame, own side first:
+#
+#     escapes      the fraction of 36 rolls whose two dice this side's rearmost checker can play in full
+#                  past the other side's points (the landing point open, and not both single-die points
+#                  blocked; doubles count their first two steps): gnubg's "escapes" of a point
+#     contained    1 - the fewest escapes from any of this side's points 16-24 (how well the other side
+#                  contains a checker there), and its square
+#     acontained   the same over points 16 to this side's rearmost checker only (0 when it is below 16), and
+#                  its square
+#     mobility     sum over this side's checkers on points 7-24 and the bar of (point - 6) x escapes / 3,600
+#     enter        checkers on the bar x the other side's made home points / 12
+#     break        the pips this side must move to get every checker past the other side's rearmost / 152
+#     back_anchor  (this side's highest made point - 1) / 24, 0 when it has none
+#     fwd_anchor   (25 - this side's lowest made point among 19-24) / 6, 0 when it has none there
+#     moment2      the mean squared distance (in points) of the checkers behind the mean point, / 400
+
+EXTENDED_SIDE_NAMES = (
+    "escapes", "contained", "contained2", "acontained", "acontained2", "mobility", "enter", "break",
+    "back_anchor", "fwd_anchor", "moment2",
+)  # fmt: skip
+EXTENDED_NAMES = (
+    FEATURE_NAMES + tuple(f"own_{n}" for n in EXTENDED_SIDE_NAMES) + tuple(f"opp_{n}" for n in EXTENDED_SIDE_NAMES)
+)
+NUM_EXTENDED = len(EXTENDED_NAMES)  # 41
+
+
+def _escape_table() -> np.ndarray:
+    """Escapes (of 36) by 12-bit mask of blocked points ahead (bit k - 1: the point k pips ahead): int [4096]."""
+    table = np.zeros(1 << 12, dtype=np.int64)
+    for mask in range(1 << 12):
+        blocked = [False] + [bool(mask >> (k - 1) & 1) for k in range(1, 13)]  # [13]: index k, k pips ahead
+        table[mask] = sum(
+            (1 if a == b else 2)
+            for a in range(1, 7)
+            for b in range(1, a + 1)
+            if not blocked[a + b] and not (blocked[a] and blocked[b])
+        )
+    return table
+
+
+ESCAPES = _escape_table()
+_AHEAD_SHIFT = np.uint64(26) - np.arange(1, 26, dtype=np.uint64)  # [25]: point p's 12 points ahead start at 26 - p
+_TWELVE = np.uint64(0xFFF)
+
+
+def escapes(me: np.ndarray, them: np.ndarray) -> np.ndarray:
+    """Escapes (of 36) of a checker of `me` on each of its points 1-24 and the bar: int [N, 25] (column p - 1).
+
+    The points ahead of my point p are their points 26 - p, 27 - p, ... (their frame), so the mask of their
+    made points in their own frame, shifted down by 26 - p, has bit k - 1 for the point k pips ahead.
+    """
+    their_made = _bits(them[:, :25] >= 2) & _POINTS  # [N], bits 1-24 in their frame
+    return ESCAPES[((their_made[:, None] >> _AHEAD_SHIFT) & _TWELVE).astype(np.int64)]
+
+
+_POINT_NUMBERS = np.arange(26, dtype=np.float32)  # [26]: index i is point i (bar 25)
+
+
+def _extended_sides(me: np.ndarray, them: np.ndarray, rear: np.ndarray, their_rear: np.ndarray) -> np.ndarray:
+    """The 11 extended units [N, 11] of `me` against `them` (boards [N, 26]; rearmost points [N] of each)."""
+    n = len(me)
+    out = np.zeros((n, len(EXTENDED_SIDE_NAMES)), dtype=np.float32)
+    esc = escapes(me, them).astype(np.float32)  # [N, 25]
+    rows = np.arange(n)
+    out[:, 0] = np.where(rear > 0, esc[rows, np.maximum(rear, 1) - 1], 0.0) / 36.0
+    out[:, 1] = (36.0 - esc[:, 15:24].min(axis=1)) / 36.0
+    out[:, 2] = out[:, 1] ** 2
+    reach = np.where(np.arange(16, 26)[None, :] <= rear[:, None], esc[:, 15:25], 36.0)  # [N, 10]: points 16-25
+    out[:, 3] = (36.0 - reach.min(axis=1)) / 36.0
+    out[:, 4] = out[:, 3] ** 2
+    counts = me.astype(np.float32)
+    out[:, 5] = (counts[:, 7:26] * (_POINT_NUMBERS[7:26] - 6.0) * esc[:, 6:25]).sum(axis=1) / 3600.0
+    out[:, 6] = counts[:, 25] * (them[:, 1:7] >= 2).sum(axis=1) / 12.0
+    # their rearmost on their point s is my point 25 - s: my checkers above it have (point - (25 - s)) pips to go
+    past = np.maximum(_POINT_NUMBERS[None, :] - (25.0 - their_rear[:, None]), 0.0)  # [N, 26]
+    past[:, 0] = 0.0
+    out[:, 7] = (counts * past).sum(axis=1) / 152.0
+    made = me[:, 1:25] >= 2  # [N, 24]: points 1-24
+    highest = np.where(made.any(axis=1), 24 - np.argmax(made[:, ::-1], axis=1), 1)
+    out[:, 8] = (highest - 1) / 24.0
+    home_made = made[:, 18:24]  # points 19-24
+    lowest = 19 + np.argmax(home_made, axis=1)
+    out[:, 9] = np.where(home_made.any(axis=1), (25 - lowest) / 6.0, 0.0)
+    # gnubg's moment: checkers on points (0-based) above the floor of the mean, mean squared distance from it
+    index = _POINT_NUMBERS[1:26] - 1.0  # [25]: 0-based point indices, the bar 24
+    on_board = counts[:, 1:26]
+    mean = np.floor((on_board * index).sum(axis=1) / 15.0)
+    behind = index[None, :] > mean[:, None]
+    weight = np.where(behind, on_board, 0.0)
+    total = weight.sum(axis=1)
+    spread = (weight * (index[None, :] - mean[:, None]) ** 2).sum(axis=1)
+    out[:, 10] = np.floor(np.divide(spread, total, out=np.zeros(n, dtype=np.float32), where=total > 0)) / 400.0
+    return out
+
+
+def extended_features(boards: np.ndarray) -> np.ndarray:
+    """The 41 extended features of boards [N, 2, 26] (side 0 the viewer): the 19 hand ones, then 11 per side."""
+    n = len(boards)
+    own, opp = boards[:, 0, :], boards[:, 1, :]
+    me, them = np.concatenate([own, opp]), np.concatenate([opp, own])
+    both, rear = _sides(me, them)  # [2N, 9], [2N]
+    their_rear = np.concatenate([rear[n:], rear[:n]])
+    ext = _extended_sides(me, them, rear, their_rear)  # [2N, 11]
+    return np.concatenate([both[:n], both[n:], _contact(rear[:n], rear[n:])[:, None], ext[:n], ext[n:]], axis=1)

@@ -17,7 +17,7 @@ from training import checkpoints
 from training.td.config import TDConfig
 from training.td.heads import Head
 from training.td.learner import TDLambda
-from training.td.network import TDNetwork, copy_as_race, input_size, widened
+from training.td.network import TDNetwork, copy_as_race, input_size, widened, with_inputs
 
 KIND = "td"
 ENCODING = 1  # bump when the network input changes meaning
@@ -158,9 +158,36 @@ def fork_network(path: str | Path, game: Game, cfg: TDConfig) -> tuple[TDNetwork
     """A new run's start from a td checkpoint: (net, head, games, turns) — its network, widened to cfg.hidden if wider.
 
     The head and activation must match; wider hidden layers keep the function (`widened`, seeded by cfg.seed).
+    A network trained with fewer observation units than `game` has (backgammon's features=hand for
+    features=extended) gets the new ones with zero weights, where `game`'s observation starts with its own.
     """
     net, head, payload = _network_for(path, game, cfg, widen=True)
+    if net.encoder is not None and net.encoder.options != game.options:
+        check_extends(net.encoder, game, path)
+        net = with_inputs(net, input_size(game))
+        net.encoder = game
     return net, head, int(payload["step"]), int(payload.get("extra", {}).get("turns", 0))
+
+
+def check_extends(trained: Game, game: Game, path: str | Path, samples: int = 4) -> None:
+    """CheckpointError unless `game`'s observations begin with `trained`'s (checked on states of random play)."""
+    small, large = input_size(trained), input_size(game)
+    ok = large > small and dict(trained.options, features=None) == dict(game.options, features=None)
+    rng = random.Random(0)
+    for _ in range(samples if ok else 0):
+        states, state = [], game.initial_state()
+        while not state.is_terminal():
+            outcomes = state.chance_outcomes() if state.is_chance() else None
+            state = state.apply(rng.choice([o for o, _ in outcomes]) if outcomes else rng.choice(state.legal_actions()))
+            states.append(state)
+        for player in range(game.num_players):
+            if not np.array_equal(game.observations(states, player)[:, :small], trained.observations(states, player)):
+                ok = False
+    if not ok:
+        raise checkpoints.CheckpointError(
+            f"{path} was trained on {trained!r} ({small} inputs); a run of {game!r} ({large}) can start from it "
+            "only if that game's observation extends its own (backgammon: features none -> hand -> extended)"
+        )
 
 
 def restore_run(

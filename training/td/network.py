@@ -201,3 +201,19 @@ def widened(net: TDNetwork, hidden: Sequence[int], rng: np.random.Generator, spr
     if net.race is not None:
         wide.race = widened(net.race, hidden, rng, spread)
     return wide
+
+
+def with_inputs(net: TDNetwork, inputs: int) -> TDNetwork:
+    """`net` reading `inputs` units, the new ones appended after its own with zero weights: the same function."""
+    if inputs < net.sizes[0]:
+        raise ValueError(f"can add inputs to a network of {net.sizes[0]} only, not drop them to {inputs}")
+    wide = TDNetwork(inputs, net.sizes[1:-1], net.sizes[-1], net.activation)
+    for dst, w in zip(wide.W, net.W, strict=True):
+        dst[...] = 0.0
+        dst[:, : w.shape[1]] = w
+    for dst, x in zip(wide.b, net.b, strict=True):
+        dst[...] = x
+    wide.encoder, wide.exact = net.encoder, net.exact
+    if net.race is not None:
+        wide.race = with_inputs(net.race, inputs)
+    return wide

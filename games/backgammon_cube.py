@@ -176,7 +176,7 @@ class CubeBackgammon(Backgammon):
         return f"games.make('backgammon'{args})"
 
     def observations(self, states: Sequence[State], player: int) -> np.ndarray:
-        """[N, 211] float32: the cubeless units of each state (204, or 223 with hand features), then its cube block."""
+        """[N, 211] float32: the cubeless units of each state (204, 223 or 245 with features), then its cube block."""
         base = super().observations(states, player)
         if not states:
             return np.zeros((0, *self.observation_shape), dtype=np.float32)

@@ -8,7 +8,18 @@ import numpy as np
 import pytest
 
 import games
-from games.backgammon_features import FEATURE_NAMES, NUM_FEATURES, hand_features, shots
+from games.backgammon_features import (
+    ESCAPES,
+    EXTENDED_NAMES,
+    EXTENDED_SIDE_NAMES,
+    FEATURE_NAMES,
+    NUM_EXTENDED,
+    NUM_FEATURES,
+    escapes,
+    extended_features,
+    hand_features,
+    shots,
+)
 from games.base import sample_outcome
 
 BG = games.make("backgammon")
@@ -144,3 +155,71 @@ def test_shots_agree_with_the_engines_hitting_plays():
             agree += round(float(shots(me, them)[0]) * 36) == engine
             total += 1
     assert total > 500 and agree / total >= 0.99
+
+
+# --- features=extended: the escape table, the start position worked by hand, constructed positions
+
+EXT = games.make("backgammon", features="extended")
+
+
+def extended(own: dict[int, int], opp: dict[int, int]) -> dict[str, float]:
+    """The 41 extended units of one position (own side's points in its frame, the opponent's in its own)."""
+    boards = np.stack([side(own), side(opp)], axis=1)  # [1, 2, 26]
+    return dict(zip(EXTENDED_NAMES, extended_features(boards)[0].tolist(), strict=True))
+
+
+def test_escape_table_counts_the_rolls_that_get_past_blocked_points():
+    assert ESCAPES[0] == 36  # nothing ahead
+    assert ESCAPES[0b111111] == 0  # a six-prime right in front: no roll gets out
+    # one point 5 pips ahead: 4-1 and 3-2 land on it, 5-5 cannot take its first step -> 36 - 4 - 1
+    assert ESCAPES[1 << 4] == 31
+    # points 1 and 2 ahead: sums 1 and 2 (1-1), 2-1 (both dice blocked) and 2-2 (first step blocked) -> 36 - 1 - 2 - 1
+    assert ESCAPES[0b11] == 32
+
+
+def test_extended_units_of_the_start_position_worked_by_hand():
+    start = {24: 2, 13: 5, 8: 3, 6: 5}
+    f = extended(start, start)
+    # my back checkers (my 24 = their 1) face their 6, 8 and 13 points 5, 7 and 12 pips ahead:
+    # sums 5 (4 rolls), 7 (6), 12 (1) and 5-5 blocked -> 24 escapes
+    assert f["own_escapes"] == pytest.approx(24 / 36)
+    # the fewest escapes from my 16-24 points: my 23 (their 2) with their points 4, 6 and 11 ahead: 22
+    assert f["own_contained"] == pytest.approx(14 / 36) and f["own_contained2"] == pytest.approx((14 / 36) ** 2)
+    assert f["own_acontained"] == pytest.approx(14 / 36)  # my rearmost is on 24: the same points
+    # (24-6)*2*24 + (13-6)*5*34 + (8-6)*3*30 = 864 + 1190 + 180 = 2234 (escapes from my 13 and 8 points: 34, 30)
+    assert f["own_mobility"] == pytest.approx(2234 / 3600)
+    assert f["own_break"] == pytest.approx(1.0)  # 23*2 + 12*5 + 7*3 + 5*5 = 152 pips past their rearmost (my 1)
+    assert f["own_back_anchor"] == pytest.approx(23 / 24) and f["own_fwd_anchor"] == pytest.approx(1 / 6)
+    # mean 0-based point floor(152 / 15) = 10; behind it 2 on 23 and 5 on 12: (2*169 + 5*4) // 7 = 51
+    assert f["own_moment2"] == pytest.approx(51 / 400)
+    assert f["own_enter"] == 0.0
+    assert all(f[f"opp_{n}"] == f[f"own_{n}"] for n in EXTENDED_SIDE_NAMES)  # the start is symmetric
+
+
+def test_a_checker_behind_a_full_prime_has_no_escapes_and_the_bar_counts_closed_points():
+    # Their prime on their 7-12 (my 18-13): my checker on my 19 (their 6) is right behind it.
+    #   my 24 . . . . . 19 | 18 17 16 15 14 13 | ...        X = mine, O = theirs
+    #        .           X |  O  O  O  O  O  O |
+    f = extended({19: 1, 6: 14}, {12: 2, 11: 2, 10: 2, 9: 2, 8: 2, 7: 2, 1: 3})
+    assert f["own_escapes"] == 0.0 and f["own_contained"] == 1.0 and f["own_acontained"] == 1.0
+    assert f["own_back_anchor"] == pytest.approx(5 / 24) and f["own_fwd_anchor"] == 0.0
+    # two of mine on the bar against three closed points of their home board: 2 * 3 / 12
+    g = extended({25: 2, 6: 13}, {1: 2, 2: 2, 3: 2, 13: 9})
+    assert g["own_enter"] == pytest.approx(0.5)
+    # a pure race: nothing to move past their rearmost, no containment from behind
+    r = extended({6: 5, 5: 10}, {6: 5, 5: 10})
+    assert r["own_break"] == 0.0 and r["own_acontained"] == 0.0 and r["contact"] == 0.0
+
+
+def test_extended_observation_begins_with_the_hand_one_and_one_state_matches_the_batch():
+    rng = random.Random(4)
+    states, state = [], EXT.initial_state()
+    while not state.is_terminal():
+        state = state.apply(sample_outcome(state, rng) if state.is_chance()
+                            else rng.choice(state.legal_actions()))  # fmt: skip
+        states.append(state)
+    assert EXT.observation_shape == (204 + NUM_EXTENDED,) and NUM_EXTENDED == 41
+    batch = EXT.observations(states, 1)
+    assert np.array_equal(batch[:, : 204 + NUM_FEATURES], FEAT.observations(states, 1))
+    assert np.allclose(np.stack([s.observation(1) for s in states]), batch)
+    assert escapes(np.zeros((0, 26), np.uint8), np.zeros((0, 26), np.uint8)).shape == (0, 25)

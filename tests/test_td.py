@@ -531,3 +531,18 @@ def test_workers_merge_the_race_network_too():
     with workers.worker_pool(game, cfg) as pool:
         played, _ = workers.parallel_round(pool, net, cfg, 0, 2, workers.worker_setup(game, cfg))
     assert played == 2 and not np.array_equal(net.race.flat, before)
+
+
+def test_with_inputs_appends_zero_weighted_inputs_and_keeps_the_values():
+    from training.td.network import with_inputs
+
+    net = tiny_net()
+    wide = with_inputs(net, 5)
+    assert wide.sizes == [5, 2, 1] and np.all(wide.W[0][:, 2:] == 0.0)
+    x = np.array([[1.0, 2.0]], dtype=np.float32)
+    h = [sig(0.5 - 0.5 + 0.1), sig(0.125 + 1.5 - 0.2)]
+    x5 = np.array([[1.0, 2.0, 7.0, -3.0, 0.5]], dtype=np.float32)  # whatever the new inputs read
+    assert wide.forward_np(x5)[-1][0, 0] == pytest.approx(sig(1.0 * h[0] - 0.5 * h[1] + 0.05), abs=1e-6)
+    assert wide.forward_np(x5)[-1][0, 0] == pytest.approx(net.forward_np(x)[-1][0, 0], abs=1e-7)
+    with pytest.raises(ValueError, match="not drop them"):
+        with_inputs(net, 1)

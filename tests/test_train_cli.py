@@ -168,3 +168,27 @@ def test_td_init_forks_a_new_run_from_a_network_with_its_config_and_game_count(t
     assert err.count("\n") == 1
     assert main([*RUNS["td"], "--out", str(tmp_path / "x"), "--export-from", str(shipped)]) == 2
     assert "--export-from and --play-defaults need --export PT" in capsys.readouterr().err
+
+
+def test_td_init_onto_an_extended_observation_keeps_the_shipped_networks_values(tmp_path, capsys):
+    from training.td import load_checkpoint
+    from training.td.checkpoint import BUILTIN
+    from training.td.lookahead import evaluate_states
+
+    out = tmp_path / "ext"
+    argv = ["train", "td", "--game", "backgammon,features=extended", "--out", str(out), "--init", str(BUILTIN),
+            "--games", "325001", "--eval-games", "2", "--set", 'eval_opponents=["random"]', "--no-progress"]  # fmt: skip
+    assert main(argv) == 0
+    opening = out / "checkpoints" / "iter-00325000.pt"  # the forked network, before any training
+    hand, ext = games.make("backgammon", features="hand"), games.make("backgammon", features="extended")
+    net, head, _, _ = load_checkpoint(opening, ext)
+    assert net.sizes[0] == 204 + 41
+    start = ext.initial_state().apply(ext.roll_outcome(3, 1, opening=True))
+    states = [start.apply(a) for a in start.legal_actions()]
+    shipped = evaluate_states(*load_checkpoint(BUILTIN, hand)[:2], states, 0)[0]
+    assert np.allclose(evaluate_states(net, head, states, 0)[0], shipped, atol=1e-5)
+    capsys.readouterr()
+    argv[3] = "backgammon"  # fewer inputs than the network reads: refused in one line
+    assert main([*argv[:5], str(tmp_path / "plain"), *argv[6:]]) == 2
+    err = capsys.readouterr().err
+    assert "extends its own (backgammon: features none -> hand -> extended)" in err and err.count("\n") == 1

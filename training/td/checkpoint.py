@@ -172,7 +172,7 @@ def fork_network(path: str | Path, game: Game, cfg: TDConfig) -> tuple[TDNetwork
 def check_extends(trained: Game, game: Game, path: str | Path, samples: int = 4) -> None:
     """CheckpointError unless `game`'s observations begin with `trained`'s (checked on states of random play)."""
     small, large = input_size(trained), input_size(game)
-    ok = large > small and dict(trained.options, features=None) == dict(game.options, features=None)
+    ok = large > small and type(trained) is type(game) and trained.max_payoff == game.max_payoff
     rng = random.Random(0)
     for _ in range(samples if ok else 0):
         states, state = [], game.initial_state()

@@ -164,12 +164,18 @@ def _contact(rear_own: np.ndarray, rear_opp: np.ndarray) -> np.ndarray:
     return (rear_own + rear_opp > 25).astype(np.float32)
 
 
-def hand_features(boards: np.ndarray) -> np.ndarray:
-    """The 19 hand features of boards [N, 2, 26] (side 0 the viewer): float32 [N, 19]."""
+def _hand(boards: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(the 19 hand features [N, 19], both sides stacked as me [2N, 26] and them [2N, 26], their rearmost points [2N])."""
     n = len(boards)
     own, opp = boards[:, 0, :], boards[:, 1, :]
-    both, rear = _sides(np.concatenate([own, opp]), np.concatenate([opp, own]))  # [2N, 9]: own sides, then opp
-    return np.concatenate([both[:n], both[n:], _contact(rear[:n], rear[n:])[:, None]], axis=1)
+    me, them = np.concatenate([own, opp]), np.concatenate([opp, own])  # own sides, then opp
+    both, rear = _sides(me, them)  # [2N, 9]
+    return np.concatenate([both[:n], both[n:], _contact(rear[:n], rear[n:])[:, None]], axis=1), me, them, rear
+
+
+def hand_features(boards: np.ndarray) -> np.ndarray:
+    """The 19 hand features of boards [N, 2, 26] (side 0 the viewer): float32 [N, 19]."""
+    return _hand(boards)[0]
 
 
 # --- The extended set (`features="extended"`): the 19 above, then 11 more per side after GNU Backgammon's
@@ -271,9 +277,6 @@ def _extended_sides(me: np.ndarray, them: np.ndarray, rear: np.ndarray, their_re
 def extended_features(boards: np.ndarray) -> np.ndarray:
     """The 41 extended features of boards [N, 2, 26] (side 0 the viewer): the 19 hand ones, then 11 per side."""
     n = len(boards)
-    own, opp = boards[:, 0, :], boards[:, 1, :]
-    me, them = np.concatenate([own, opp]), np.concatenate([opp, own])
-    both, rear = _sides(me, them)  # [2N, 9], [2N]
-    their_rear = np.concatenate([rear[n:], rear[:n]])
-    ext = _extended_sides(me, them, rear, their_rear)  # [2N, 11]
-    return np.concatenate([both[:n], both[n:], _contact(rear[:n], rear[n:])[:, None], ext[:n], ext[n:]], axis=1)
+    hand, me, them, rear = _hand(boards)
+    ext = _extended_sides(me, them, rear, np.concatenate([rear[n:], rear[:n]]))  # [2N, 11]
+    return np.concatenate([hand, ext[:n], ext[n:]], axis=1)

@@ -131,18 +131,7 @@ def run(args: argparse.Namespace) -> int:
                              f"not --game {args.game}")  # fmt: skip
         start = int(latest["step"])
     if args.init:
-        source = checkpoints.load(args.init, kind=KIND, game=game.name)
-        trained = dict(source.get("game_options") or {})
-        if trained != dict(game.options):
-            from games import make
-            from training.td.checkpoint import check_extends
-
-            try:
-                check_extends(make(game.name, **trained), game, args.init)
-            except (TypeError, ValueError, checkpoints.CheckpointError) as e:
-                raise ValueError(f"--init {args.init} was trained on {game.name} with options {trained}, not --game "
-                                 f"{args.game}: {str(e).split(';')[-1].strip()}") from None  # fmt: skip
-        start = int(source["step"])
+        start = int(checkpoints.load(args.init, kind=KIND, game=game.name)["step"])  # its fit: train's fork_network
     bar = tqdm(total=cfg.games, initial=min(start, cfg.games), disable=args.no_progress, unit="game", smoothing=0.05)
     keys = [f"{label(s)}_score" for s in cfg.eval_opponents]
 

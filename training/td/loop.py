@@ -85,11 +85,12 @@ def train(
     cfg.check()
     if init is not None and resume:
         raise ValueError("init starts a new run from a network; resume continues this one: give one")
+    forked = fork_network(init, game, cfg) if init is not None else None  # checked before the folder is opened
     run = RunFolder(out, width=8).open(resume)
     if resume:
         net, head, td, rng, games_done, turns_done = restore_run(run.latest, game, cfg)
-    elif init is not None:
-        net, head, games_done, turns_done = fork_network(init, game, cfg)
+    elif forked is not None:
+        net, head, games_done, turns_done = forked
         td, rng = TDLambda(net, head, cfg.lam, cfg.gamma), random.Random(cfg.seed)
     else:
         net, head = build_network(game, cfg)

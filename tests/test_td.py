@@ -546,3 +546,31 @@ def test_with_inputs_appends_zero_weighted_inputs_and_keeps_the_values():
     assert wide.forward_np(x5)[-1][0, 0] == pytest.approx(net.forward_np(x)[-1][0, 0], abs=1e-7)
     with pytest.raises(ValueError, match="not drop them"):
         with_inputs(net, 1)
+
+
+def test_ensemble_outputs_the_sigmoid_of_the_members_weighted_mean_logits():
+    from training.td.network import ensemble
+
+    a = tiny_net()
+    b = TDNetwork(2, [1], 1, "sigmoid")
+    b.W[0][...], b.b[0][...] = [[1.0, 1.0]], [0.0]
+    b.W[1][...], b.b[1][...] = [[2.0]], [-1.0]
+    both = ensemble([a, b], [0.25, 0.75])
+    assert both.sizes == [2, 3, 1]
+    x = np.array([[1.0, 2.0]], dtype=np.float32)
+    logit_a = 1.0 * sig(0.5 - 0.5 + 0.1) - 0.5 * sig(0.125 + 1.5 - 0.2) + 0.05
+    logit_b = 2.0 * sig(3.0) - 1.0
+    assert both.forward_np(x)[-1][0, 0] == pytest.approx(sig(0.25 * logit_a + 0.75 * logit_b), abs=1e-6)
+    rng = np.random.default_rng(1)  # two hidden layers: block-diagonal in between
+    deep = [TDNetwork(4, [h, 3], 2, "tanh") for h in (5, 2)]
+    for net in deep:
+        net.init_weights(rng, 1.0)
+        for bias in net.b:
+            bias[...] = rng.normal(size=bias.shape)
+    X = rng.normal(size=(6, 4)).astype(np.float32)
+    logits = [np.log(p / (1 - p)) for p in (net.forward_np(X)[-1] for net in deep)]
+    assert np.allclose(ensemble(deep).forward_np(X)[-1], 1 / (1 + np.exp(-(logits[0] + logits[1]) / 2)), atol=1e-6)
+    with pytest.raises(ValueError, match="same inputs, depth, outputs"):
+        ensemble([a, deep[0]])
+    with pytest.raises(ValueError, match="summing to 1"):
+        ensemble([a, b], [0.5, 0.6])

@@ -192,3 +192,35 @@ def test_td_init_onto_an_extended_observation_keeps_the_shipped_networks_values(
     assert main([*argv[:5], str(tmp_path / "plain"), *argv[6:]]) == 2
     err = capsys.readouterr().err
     assert "extends its own (backgammon: features none -> hand -> extended)" in err and err.count("\n") == 1
+
+
+def test_td_ensemble_of_a_hand_and_an_extended_network_averages_their_logits(tmp_path, capsys):
+    from training.td import load_checkpoint
+    from training.td.checkpoint import BUILTIN
+    from training.td.lookahead import forward, outputs
+
+    ext = games.make("backgammon", features="extended")
+    fork = tmp_path / "ext"
+    assert main(["train", "td", "--game", "backgammon,features=extended", "--out", str(fork), "--init", str(BUILTIN),
+                 "--games", "325010", "--eval-games", "2", "--set", 'eval_opponents=["random"]', "--no-progress"]) == 0  # fmt: skip
+    trained = fork / "checkpoints" / "iter-00325010.pt"  # ten games on: its new inputs have weights of their own
+    dest = tmp_path / "ens.pt"
+    argv = ["train", "td", "--ensemble", str(BUILTIN), str(trained), "--ensemble-weights", "0.25,0.75", "--export", str(dest),
+            "--play-defaults", "ply=2,exact=true"]  # fmt: skip
+    assert main(argv) == 0
+    net, head, cfg, payload = load_checkpoint(dest, ext)
+    assert net.sizes == [245, 256, 6] and cfg.hidden == [256] and payload["step"] == 325000 + 325010
+    start = ext.initial_state().apply(ext.roll_outcome(6, 5, opening=True))
+    states = [start.apply(a) for a in start.legal_actions()]
+    logit = lambda p: np.log(p / (1 - p))  # noqa: E731
+    members = [outputs(forward(load_checkpoint(path, ext)[0], states, 0)) for path in (BUILTIN, trained)]
+    want = 1 / (1 + np.exp(-(0.25 * logit(members[0]) + 0.75 * logit(members[1]))))
+    assert np.allclose(outputs(forward(net, states, 0)), want, atol=1e-5)
+    capsys.readouterr()
+    assert main(["train", "td", "--ensemble", str(BUILTIN), "--export", str(tmp_path / "one.pt")]) == 2
+    assert main(["train", "td", "--ensemble", str(BUILTIN), str(trained)]) == 2  # no --export
+    err = capsys.readouterr().err.splitlines()
+    assert err == [
+        "selfplay train: error: an ensemble needs at least two td networks, got 1",
+        "selfplay train: error: --ensemble writes a network from others: give --export PT, and not --resume, --init or --export-from",
+    ]

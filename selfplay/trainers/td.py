@@ -65,8 +65,30 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="",
         help="with --export: td agent options the exported network plays with by default, e.g. ply=2,exact=true",
     )
+    p.add_argument(
+        "--ensemble",
+        metavar="PT",
+        nargs="+",
+        default=None,
+        help="with --export, instead of training: write one network averaging these td networks' output logits "
+        "(hidden layers side by side), e.g. training/data/td-backgammon.pt RUN/checkpoints/iter-00325000.pt",
+    )
+    p.add_argument(
+        "--ensemble-weights",
+        metavar="W,W,...",
+        type=_weights,
+        default=None,
+        help="with --ensemble: one weight per network, summing to 1 (default equal)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
+
+
+def _weights(text: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers such as 0.5,0.5, got {text!r}") from None
 
 
 def run_folder(args: argparse.Namespace) -> Path:
@@ -114,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
 
     single_threaded()
     game = make_game(args.game)
+    if args.ensemble or args.ensemble_weights:
+        return write_ensemble(args, game)
     out = run_folder(args)
     if args.init and args.resume:
         raise ValueError("--init starts a new run from a network; --resume continues OUT's: give one of them")
@@ -154,4 +178,19 @@ def run(args: argparse.Namespace) -> int:
         f"{game.name}: {last['games']} games, {last.get('turns', 0)} turns, "
         f"{last.get('turns_per_s', 0):.0f} turns/s -> td:{out / 'latest.pt'} (best: td:{out / 'best.pt'})"
     )
+    return 0
+
+
+def write_ensemble(args: argparse.Namespace, game: Game) -> int:
+    """`--ensemble A B ... --export DEST`: one network from several, nothing trained."""
+    from training.td import ensemble_networks
+
+    if not args.ensemble:
+        raise ValueError("--ensemble-weights needs --ensemble PT PT ...")
+    if not args.export or args.resume or args.init or args.export_from:
+        raise ValueError(
+            "--ensemble writes a network from others: give --export PT, and not --resume, --init or --export-from"
+        )
+    path = ensemble_networks(args.ensemble, args.export, game, args.play_defaults, args.ensemble_weights)
+    print(f"exported: {path} (an ensemble of {', '.join(args.ensemble)})")
     return 0

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import json
 import random
-from dataclasses import asdict
+from collections.abc import Sequence
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +18,7 @@ from training import checkpoints
 from training.td.config import TDConfig
 from training.td.heads import Head
 from training.td.learner import TDLambda
-from training.td.network import TDNetwork, copy_as_race, input_size, widened, with_inputs
+from training.td.network import TDNetwork, copy_as_race, ensemble, input_size, widened, with_inputs
 
 KIND = "td"
 ENCODING = 1  # bump when the network input changes meaning
@@ -132,6 +133,47 @@ def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults:
     steps, turns = int(payload["step"]), int(payload["extra"].get("turns", 0))
     trained = net.encoder or game  # its own game's options (features), whatever game it is exported for
     return save_checkpoint(dest, trained, net, cfg, steps, turns, slim=True, play_defaults=defaults)
+
+
+def ensemble_networks(
+    sources: Sequence[str | Path], dest: str | Path, game: Game, play_defaults: str = "",
+    weights: Sequence[float] | None = None,
+) -> Path:  # fmt: skip
+    """Write one network averaging the td networks' output logits (`ensemble`), in the shipped form.
+
+    Members trained on different observations of one game (backgammon's features none / hand / extended)
+    read the widest, the narrower ones with its extra units at zero weight (checked: `check_extends`). The
+    heads must match. Its game and turn counts are the members' sums: the self-play behind it.
+    """
+    from training.td.agent import parse_play_defaults  # the agent module imports this one
+
+    defaults = parse_play_defaults(play_defaults, game)
+    if len(sources) < 2:
+        raise ValueError(f"an ensemble needs at least two td networks, got {len(sources)}")
+    loaded = [(path, *load_checkpoint(path, game)) for path in sources]
+    for path, _, _, cfg, _ in loaded[1:]:
+        if cfg.outputs != loaded[0][3].outputs:
+            raise checkpoints.CheckpointError(
+                f"{path} has outputs={cfg.outputs!r}, {loaded[0][0]} has {loaded[0][3].outputs!r}: an ensemble needs one head"
+            )
+    widest = max(loaded, key=lambda t: input_size(t[1].encoder or game))
+    encoder = widest[1].encoder or game
+    nets = []
+    for path, net, *_ in loaded:
+        trained = net.encoder or game
+        if trained.options != encoder.options:
+            check_extends(trained, encoder, path)
+            net = with_inputs(net, input_size(encoder))
+            net.encoder = encoder
+        nets.append(net)
+    try:
+        merged = ensemble(nets, weights)
+    except ValueError as e:
+        raise checkpoints.CheckpointError(f"{', '.join(map(str, sources))}: {e}") from None
+    cfg = replace(widest[3], hidden=merged.sizes[1:-1], race_net=merged.race is not None)
+    games_done = sum(int(payload["step"]) for *_, payload in loaded)
+    turns = sum(int(payload.get("extra", {}).get("turns", 0)) for *_, payload in loaded)
+    return save_checkpoint(dest, encoder, merged, cfg, games_done, turns, slim=True, play_defaults=defaults)
 
 
 def _network_for(path: str | Path, game: Game, cfg: TDConfig, widen: bool) -> tuple[TDNetwork, Head, dict[str, Any]]:

@@ -217,3 +217,49 @@ def with_inputs(net: TDNetwork, inputs: int) -> TDNetwork:
     if net.race is not None:
         wide.race = with_inputs(net.race, inputs)
     return wide
+
+
+def ensemble(nets: Sequence[TDNetwork], weights: Sequence[float] | None = None) -> TDNetwork:
+    """One network whose outputs are the sigmoids of the members' weighted mean output logits.
+
+    The members' hidden layers sit side by side (block-diagonal between hidden layers), each reading the
+    same inputs, so the result is an ordinary TDNetwork: every player, search and export reads it unchanged.
+    The members need the same inputs, depth, outputs and activation; `weights` (default equal) sum to 1.
+    """
+    first = nets[0]
+    shape = (first.sizes[0], len(first.sizes), first.sizes[-1], first.activation)
+    for net in nets:
+        if (net.sizes[0], len(net.sizes), net.sizes[-1], net.activation) != shape:
+            raise ValueError(
+                f"ensemble members need the same inputs, depth, outputs and activation: {net.sizes} "
+                f"{net.activation} against {first.sizes} {first.activation}"
+            )
+    if (first.race is None) != all(net.race is None for net in nets):
+        raise ValueError("ensemble members need race networks all or none")
+    weights = [1.0 / len(nets)] * len(nets) if weights is None else list(weights)
+    if len(weights) != len(nets) or min(weights) < 0 or abs(sum(weights) - 1.0) > 1e-6:
+        raise ValueError(f"ensemble weights must be one per member, >= 0, summing to 1; got {weights}")
+    hidden = [sum(net.sizes[i] for net in nets) for i in range(1, len(first.sizes) - 1)]
+    out = TDNetwork(first.sizes[0], hidden, first.sizes[-1], first.activation)
+    last = len(out.W) - 1
+    for layer, (W, b) in enumerate(zip(out.W, out.b, strict=True)):
+        W[...], row, col = 0.0, 0, 0
+        for net, w in zip(nets, weights, strict=True):
+            rows, cols = net.W[layer].shape
+            scale = w if layer == last else 1.0
+            if layer == 0:  # every member reads all the inputs
+                W[row : row + rows, :] = net.W[0]
+            elif layer == last:  # every output sums its members' logits
+                W[:, col : col + cols] = scale * net.W[layer]
+            else:
+                W[row : row + rows, col : col + cols] = net.W[layer]
+            row, col = row + (rows if layer != last else 0), col + (cols if layer != 0 else 0)
+        b[...] = (
+            sum(w * net.b[last] for net, w in zip(nets, weights, strict=True))
+            if layer == last
+            else np.concatenate([net.b[layer] for net in nets])
+        )
+    out.encoder, out.exact = first.encoder, first.exact
+    if first.race is not None:
+        out.race = ensemble([net.race for net in nets if net.race is not None], weights)
+    return out

@@ -549,7 +549,7 @@ def test_with_inputs_appends_zero_weighted_inputs_and_keeps_the_values():
 
 
 def test_ensemble_outputs_the_sigmoid_of_the_members_weighted_mean_logits():
-    from training.td.network import ensemble
+    from training.td.network import copy_as_race, ensemble
 
     a = tiny_net()
     b = TDNetwork(2, [1], 1, "sigmoid")
@@ -574,3 +574,8 @@ def test_ensemble_outputs_the_sigmoid_of_the_members_weighted_mean_logits():
         ensemble([a, deep[0]])
     with pytest.raises(ValueError, match="summing to 1"):
         ensemble([a, b], [0.5, 0.6])
+    a.race = copy_as_race(a)  # race networks are ensembled alongside, and only all or none
+    with pytest.raises(ValueError, match="all or none"):
+        ensemble([a, b])
+    b.race = copy_as_race(b)
+    assert ensemble([a, b], [0.25, 0.75]).race.forward_np(x)[-1][0, 0] == pytest.approx(both.forward_np(x)[-1][0, 0])

@@ -234,7 +234,7 @@ def ensemble(nets: Sequence[TDNetwork], weights: Sequence[float] | None = None) 
                 f"ensemble members need the same inputs, depth, outputs and activation: {net.sizes} "
                 f"{net.activation} against {first.sizes} {first.activation}"
             )
-    if (first.race is None) != all(net.race is None for net in nets):
+    if len({net.race is None for net in nets}) > 1:
         raise ValueError("ensemble members need race networks all or none")
     weights = [1.0 / len(nets)] * len(nets) if weights is None else list(weights)
     if len(weights) != len(nets) or min(weights) < 0 or abs(sum(weights) - 1.0) > 1e-6:
@@ -261,5 +261,5 @@ def ensemble(nets: Sequence[TDNetwork], weights: Sequence[float] | None = None) 
         )
     out.encoder, out.exact = first.encoder, first.exact
     if first.race is not None:
-        out.race = ensemble([net.race for net in nets if net.race is not None], weights)
+        out.race = ensemble([net.race for net in nets], weights)
     return out

@@ -62,3 +62,7 @@ class Head:
     def to_p0(self, v: np.ndarray, mover: int) -> np.ndarray:
         """The player-0 view u of the outputs v [n] of an afterstate made by `mover`."""
         return self.offset[mover] + self.sign[mover] * v[self.perm[mover]]
+
+    def from_p0(self, u: np.ndarray, mover: int) -> np.ndarray:
+        """The outputs v [n] from `mover`'s view of a player-0 view u: `to_p0`'s inverse (its perm is an involution)."""
+        return ((u - self.offset[mover]) / self.sign[mover])[self.perm[mover]]

@@ -1,0 +1,153 @@
+"""Lookahead targets: fit a td network's 0-ply outputs to its own 1-ply values (its search distilled into it).
+
+One round: play greedy self-play games with the network and keep the afterstates it learns from (not
+finished, no exact value); value each by 1-ply lookahead — over the opponent's rolls, the outputs of the
+opponent's best 0-ply reply (exact at finished games and, with `exact`, where the game knows the value),
+probability-weighted, every output its own target; then fit the network to them by minibatch SGD on the
+squared error (the TD update's loss, with the expected next value in place of the sampled one). The 1-ply
+value has no dice noise in it and sees one roll further, so the fit moves the 0-ply network towards its 1-ply
+player; later rounds value fresh positions with the fitted network (fitted value iteration).
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import torch
+
+from games import Game, State
+from games.base import sample_outcome
+from training.td.heads import Head
+from training.td.lookahead import (
+    afterstates,
+    best_index,
+    encode,
+    evaluate_afterstates,
+    evaluate_states,
+    game_over_payoff,
+    past_cube,
+)  # fmt: skip
+from training.td.network import TDNetwork
+
+
+def sample_positions(
+    game: Game, net: TDNetwork, head: Head, n: int, rng: random.Random, exact: bool
+) -> list[tuple[State, int]]:
+    """`n` (afterstate, mover) pairs from greedy 0-ply self-play games: the positions TD(λ) learns from."""
+    found: list[tuple[State, int]] = []
+    while len(found) < n:
+        state = game.initial_state()
+        while not state.is_terminal() and len(found) < n:
+            if state.is_chance():
+                state = state.apply(sample_outcome(state, rng))
+                continue
+            mover = state.current_player
+            ts = afterstates(state)
+            eq, _ = evaluate_afterstates(net, head, ts, mover)
+            state = ts[best_index(eq, rng)].afterstate
+            if state.is_terminal() or (exact and game.exact_value(state, mover) is not None):
+                break  # the rest of the game is known: TD stops here too
+            found.append((state, mover))
+    return found
+
+
+def _reply_outputs(head: Head, reply: State, opponent: int, row: np.ndarray, exact: bool) -> np.ndarray:
+    """The outputs [n] of the opponent's chosen afterstate, its view: exact where the game is over or known."""
+    payoff = game_over_payoff(reply, opponent)
+    if payoff is not None:
+        return head.target(payoff)
+    if exact:
+        value = reply.game.exact_value(reply, opponent)
+        if value is not None:
+            return head.gammonless_target(value)
+    return row
+
+
+def lookahead_targets(
+    net: TDNetwork, head: Head, positions: Sequence[tuple[State, int]], exact: bool, batch: int = 16
+) -> np.ndarray:
+    """The 1-ply values of afterstates, every output from its mover's view: [N, n] float32."""
+    out = np.zeros((len(positions), head.n), dtype=np.float32)
+    saved, net.exact = net.exact, exact
+    try:
+        for lo in range(0, len(positions), batch):
+            groups: dict[int, tuple[list[tuple[int, float, int, int]], list[State]]] = {}  # replier -> spans, states
+            for k, (after, mover) in enumerate(positions[lo : lo + batch], start=lo):
+                after = past_cube(after)
+                for outcome, p in after.chance_outcomes():
+                    node = after.apply(outcome)
+                    payoff = game_over_payoff(node, mover)
+                    if payoff is not None:
+                        out[k] += p * head.target(payoff)
+                        continue
+                    spans, states = groups.setdefault(node.current_player, ([], []))
+                    ts = afterstates(node)
+                    spans.append((k, p, len(states), len(states) + len(ts)))
+                    states.extend(t.afterstate for t in ts)
+            for replier, (spans, states) in groups.items():
+                eq, acts = evaluate_states(net, head, states, replier)  # one forward pass for every roll's replies
+                for k, p, a, b in spans:
+                    j = a + int(np.argmax(eq[a:b]))
+                    reply = _reply_outputs(head, states[j], replier, acts[-1][j], exact)
+                    out[k] += p * head.from_p0(head.to_p0(reply, replier), positions[k][1])
+    finally:
+        net.exact = saved
+    return out
+
+
+def fit(
+    net: TDNetwork,
+    positions: Sequence[tuple[State, int]],
+    targets: np.ndarray,
+    alpha: float,
+    epochs: int,
+    rng: random.Random,
+    batch: int = 32,
+) -> float:
+    """Minibatch SGD on ½ Σ (output − target)² summed over a batch (α per position, as a TD step); returns the last epoch's mean loss."""
+    x = np.zeros((len(positions), net.sizes[0]), dtype=np.float32)  # [N, D]: each position from its mover's view
+    for mover in {m for _, m in positions}:
+        rows = [i for i, (_, m) in enumerate(positions) if m == mover]
+        x[rows] = encode([positions[i][0] for i in rows], mover, net.encoder)[:, : net.sizes[0]]
+    X, T = torch.from_numpy(x), torch.from_numpy(np.ascontiguousarray(targets, dtype=np.float32))
+    opt = torch.optim.SGD(net.parameters(), lr=alpha)
+    order = list(range(len(positions)))
+    loss_sum = 0.0
+    for _ in range(epochs):
+        rng.shuffle(order)
+        loss_sum = 0.0
+        for lo in range(0, len(order), batch):
+            idx = torch.tensor(order[lo : lo + batch])
+            loss = 0.5 * ((net(X[idx]) - T[idx]) ** 2).sum()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            loss_sum += loss.detach().item()
+    return loss_sum / max(1, len(order))
+
+
+def distill(
+    game: Game,
+    net: TDNetwork,
+    head: Head,
+    positions: int,
+    rounds: int,
+    epochs: int,
+    alpha: float,
+    seed: int,
+    exact: bool,
+    report: Callable[[dict], None] | None = None,
+) -> TDNetwork:
+    """`rounds` rounds of fresh positions, their 1-ply targets and a fit; the network is changed in place."""
+    if net.race is not None:
+        raise ValueError("distill fits one network; this one has a race network")
+    rng = random.Random(seed)
+    for r in range(rounds):
+        found = sample_positions(game, net, head, positions, rng, exact)
+        targets = lookahead_targets(net, head, found, exact)
+        loss = fit(net, found, targets, alpha, epochs, rng)
+        if report:
+            report({"round": r + 1, "positions": len(found), "loss": loss})
+    return net

@@ -7,19 +7,25 @@ Each round samples --positions afterstates from the network's own greedy self-pl
 lookahead (every output its own target, exact at finished games and in the bear-off database unless
 --no-exact), and fits the network to them (--epochs passes of minibatch SGD at --alpha per position). The
 written network keeps its config, game count and play defaults; judge it with benchmarks/td_move_error.py.
+
+--fits A:E,A:E,... (one round) samples and values the positions once, then fits a fresh copy of the network
+for each α:epochs pair, shuffled by --fit-seed, writing OUT with "-aA-eE" before its suffix (RESULTS, issue 18:
+`--positions 20000 --seed 5 --fits 0.003:3,0.01:3,0.01:10,0.05:5,0.2:5`).
 """
 
 from __future__ import annotations
 
 import argparse
+import random
 import time
+from pathlib import Path
 
 from tqdm import tqdm
 
 from games.spec import make_game
 from training import checkpoints
 from training.td import KIND, load_checkpoint, save_checkpoint
-from training.td.distill import distill
+from training.td.distill import distill, fit, lookahead_targets, sample_positions
 from training.threads import single_threaded
 
 
@@ -35,6 +41,8 @@ def main() -> None:
     p.add_argument("--alpha", type=float, default=0.01)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-exact", action="store_true", help="no bear-off database values in the targets")
+    p.add_argument("--fits", default=None, help="one round's positions fitted at each ALPHA:EPOCHS, e.g. 0.01:3,0.05:5")
+    p.add_argument("--fit-seed", type=int, default=0, help="with --fits: the shuffle's seed")
     args = p.parse_args()
     single_threaded()
     payload = checkpoints.load(args.init, kind=KIND)
@@ -43,6 +51,20 @@ def main() -> None:
     game = make_game(spec)
     net, head, cfg, payload = load_checkpoint(args.init, game)
     t0 = time.perf_counter()
+    if args.fits:
+        exact = not args.no_exact
+        found = sample_positions(game, net, head, args.positions, random.Random(args.seed), exact)
+        targets = lookahead_targets(net, head, found, exact)
+        print(f"{len(found)} positions sampled and valued in {time.perf_counter() - t0:.0f} s")
+        out = Path(args.out)
+        for pair in args.fits.split(","):
+            alpha, epochs = float(pair.split(":")[0]), int(pair.split(":")[1])
+            net, head, cfg, payload = load_checkpoint(args.init, game)
+            loss = fit(net, found, targets, alpha, epochs, random.Random(args.fit_seed))
+            dest = out.with_name(f"{out.stem}-a{alpha:g}-e{epochs}{out.suffix}")
+            write(dest, net, game, cfg, payload)
+            print(f"alpha {alpha:g}, {epochs} epochs: loss {loss:.3g} -> {dest}")
+        return
     bar = tqdm(total=args.rounds, unit="round")
 
     def report(row: dict) -> None:
@@ -53,12 +75,16 @@ def main() -> None:
 
     distill(game, net, head, args.positions, args.rounds, args.epochs, args.alpha, args.seed, not args.no_exact, report)
     bar.close()
+    print(f"wrote {write(Path(args.out), net, game, cfg, payload)}")
+
+
+def write(dest: Path, net, game, cfg, payload: dict) -> Path:  # noqa: ANN001
+    """The fitted network in the shipped form, with the source's counts and play defaults."""
     extra = payload.get("extra") or {}
-    path = save_checkpoint(
-        args.out, net.encoder or game, net, cfg, int(payload["step"]), int(extra.get("turns", 0)), slim=True,
+    return save_checkpoint(
+        dest, net.encoder or game, net, cfg, int(payload["step"]), int(extra.get("turns", 0)), slim=True,
         play_defaults=extra.get("play_defaults") or {},
     )  # fmt: skip
-    print(f"wrote {path}")
 
 
 if __name__ == "__main__":

@@ -243,22 +243,20 @@ def ensemble(nets: Sequence[TDNetwork], weights: Sequence[float] | None = None) 
     out = TDNetwork(first.sizes[0], hidden, first.sizes[-1], first.activation)
     last = len(out.W) - 1
     for layer, (W, b) in enumerate(zip(out.W, out.b, strict=True)):
-        W[...], row, col = 0.0, 0, 0
-        for net, w in zip(nets, weights, strict=True):
-            rows, cols = net.W[layer].shape
-            scale = w if layer == last else 1.0
-            if layer == 0:  # every member reads all the inputs
-                W[row : row + rows, :] = net.W[0]
-            elif layer == last:  # every output sums its members' logits
-                W[:, col : col + cols] = scale * net.W[layer]
-            else:
-                W[row : row + rows, col : col + cols] = net.W[layer]
-            row, col = row + (rows if layer != last else 0), col + (cols if layer != 0 else 0)
-        b[...] = (
-            sum(w * net.b[last] for net, w in zip(nets, weights, strict=True))
-            if layer == last
-            else np.concatenate([net.b[layer] for net in nets])
-        )
+        blocks = [net.W[layer] for net in nets]
+        if layer == last:  # every output sums its members' weighted logits
+            W[...] = np.hstack([w * block for w, block in zip(weights, blocks, strict=True)])
+            b[...] = sum(w * net.b[layer] for net, w in zip(nets, weights, strict=True))
+            continue
+        if layer == 0:  # every member reads all the inputs
+            W[...] = np.vstack(blocks)
+        else:  # hidden to hidden: each member's block on the diagonal
+            W[...] = 0.0
+            row = col = 0
+            for block in blocks:
+                W[row : row + block.shape[0], col : col + block.shape[1]] = block
+                row, col = row + block.shape[0], col + block.shape[1]
+        b[...] = np.concatenate([net.b[layer] for net in nets])
     out.encoder, out.exact = first.encoder, first.exact
     if first.race is not None:
         out.race = ensemble([net.race for net in nets], weights)

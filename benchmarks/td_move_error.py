@@ -14,8 +14,9 @@ reuses the judged plays). An agent's loss on a position is the judge's best minu
 (points per game, ≥ 0; the best over the plays judged at the judge's ply).
 
 Prints per agent the mean loss in millipoints per move with its standard error, the share of moves
-with a loss ≥ 0.04 / 0.08 / 0.16 (gnubg's doubtful / bad / very bad), CPU seconds per move, and each
-agent's paired difference from the first.
+with a loss ≥ 0.04 / 0.08 / 0.16 (gnubg's doubtful / bad / very bad), CPU seconds per move, the mean
+loss on contact positions, on the backgames among them and on races (`games.backgammon_features.position_kind`),
+and each agent's paired difference from the first.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from pathlib import Path
 
 import games
 from games.backgammon import BackgammonState
+from games.backgammon_features import position_kind
 from games.base import CHANCE
 from selfplay.agents import make_agent
 from selfplay.gnubg import Gnubg, GnubgAgent, GnubgError, _turn_start, eval_context, game_over, game_points, gnubg_board
@@ -187,11 +189,13 @@ def main() -> None:
         losses[spec] = [judge.best(s) - judge.value(s, [i])[i] for s, i in zip(states, picks, strict=True)]
         judge.save()
     gnubg.close()
-    race = [game.position_class(s) == 1 for s in states]
-    print(f"{sum(race)} of the {len(states)} positions are races (no contact)")
+    kinds = [position_kind(s.boards) for s in states]
+    print(
+        f"{kinds.count('race')} of the {len(states)} positions are races (no contact), {kinds.count('backgame')} backgames"
+    )
     first = args.agents[0]
     print(
-        f"{'agent':50s} {'mEq/move':>9s} {'±se':>6s} {'≥.04':>6s} {'≥.08':>6s} {'≥.16':>6s} {'CPU s/move':>10s} {'contact':>7s} {'race':>5s}  vs first"
+        f"{'agent':50s} {'mEq/move':>9s} {'±se':>6s} {'≥.04':>6s} {'≥.08':>6s} {'≥.16':>6s} {'CPU s/move':>10s} {'contact':>7s} {'backgame':>8s} {'race':>5s}  vs first"
     )
     for spec, ls in losses.items():
         n = len(ls)
@@ -203,8 +207,9 @@ def main() -> None:
         print(
             f"{spec:50s} {1000 * statistics.mean(ls):9.1f} {1000 * se:6.1f} "
             + " ".join(f"{100 * x:5.1f}%" for x in share)
-            + f" {cpu[spec]:10.3f} {1000 * _mean([x for x, r in zip(ls, race, strict=True) if not r]):7.1f}"
-            + f" {1000 * _mean([x for x, r in zip(ls, race, strict=True) if r]):5.1f}  {diff}"
+            + f" {cpu[spec]:10.3f} {1000 * _mean([x for x, k in zip(ls, kinds, strict=True) if k != 'race']):7.1f}"
+            + f" {1000 * _mean([x for x, k in zip(ls, kinds, strict=True) if k == 'backgame']):8.1f}"
+            + f" {1000 * _mean([x for x, k in zip(ls, kinds, strict=True) if k == 'race']):5.1f}  {diff}"
         )
     if args.plot:
         plot_curve(losses, args.plot)

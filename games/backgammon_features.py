@@ -25,6 +25,8 @@ Board layout: `boards[n, side]` is a side's 26 counts in its own frame (index 0 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 SIDE_NAMES = ("pips", "back", "home", "board", "prime", "anchors", "blots", "shots", "blockade")
@@ -280,3 +282,22 @@ def extended_features(boards: np.ndarray) -> np.ndarray:
     hand, me, them, rear = _hand(boards)
     ext = _extended_sides(me, them, rear, np.concatenate([rear[n:], rear[:n]]))  # [2N, 11]
     return np.concatenate([hand, ext[:n], ext[n:]], axis=1)
+
+
+POSITION_KINDS = ("contact", "backgame", "race")
+
+
+def position_kind(boards: tuple[Sequence[int], Sequence[int]]) -> str:
+    """race (no contact), backgame (contact, and a side holds two or more points in the other's home board), or contact.
+
+    `boards` are both sides' 26 counts in their own frames (a state's `boards`); the other side's home
+    board is a side's own points 19-24. For telling apart where an evaluator goes wrong (benchmarks).
+    """
+    a, b = boards
+    rear_a = next((i for i in range(25, 0, -1) if a[i]), 0)
+    rear_b = next((i for i in range(25, 0, -1) if b[i]), 0)
+    if rear_a + rear_b <= 25:
+        return "race"
+    if any(sum(side[p] >= 2 for p in range(19, 25)) >= 2 for side in boards):
+        return "backgame"
+    return "contact"

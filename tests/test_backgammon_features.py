@@ -18,6 +18,7 @@ from games.backgammon_features import (
     escapes,
     extended_features,
     hand_features,
+    position_kind,
     shots,
 )
 from games.base import sample_outcome
@@ -223,3 +224,24 @@ def test_extended_observation_begins_with_the_hand_one_and_one_state_matches_the
     assert np.array_equal(batch[:, : 204 + NUM_FEATURES], FEAT.observations(states, 1))
     assert np.allclose(np.stack([s.observation(1) for s in states]), batch)
     assert escapes(np.zeros((0, 26), np.uint8), np.zeros((0, 26), np.uint8)).shape == (0, 25)
+
+
+def test_position_kinds_of_a_backgame_a_holding_game_a_race_and_the_start():
+    #  +13-14-15-16-17-18------19-20-21-22-23-24-+   O: player 1
+    #  | X        O  O    |   | O  O  O  X  O  X |
+    #  | X        O  O    |   | O  O  O  X  O  X |
+    #  | X        O  O    |   | O                |
+    #  |                  |BAR|                  |
+    #  |             X    |   | X                |
+    #  |             X    |   | X                |
+    #  |             X    |   | X                |
+    #  |             X    |   | X                |
+    #  +12-11-10--9--8--7-------6--5--4--3--2--1-+   X: player 0, 96 pips behind, holds O's 1- and 3-points
+    o = {6: 3, 5: 2, 4: 2, 2: 2, 8: 3, 9: 3}
+    backgame = BG.from_points({24: 2, 22: 2, 13: 3, 8: 4, 6: 4}, o)
+    assert position_kind(backgame.boards) == "backgame"
+    assert position_kind((backgame.boards[1], backgame.boards[0])) == "backgame"  # whoever is on roll
+    assert position_kind(BG.from_points({24: 2, 13: 5, 8: 4, 6: 4}, o).boards) == "contact"  # one anchor: holding
+    assert position_kind(BG.from_points({24: 1, 22: 1, 13: 5, 8: 4, 6: 4}, o).boards) == "contact"  # blots, no points
+    assert position_kind(BG.from_points({3: 2, 4: 2, 9: 1}, {10: 2, 6: 3}).boards) == "race"
+    assert position_kind(BG.initial_state().boards) == "contact"

@@ -1,0 +1,150 @@
+"""How far backgammon agents' position values are from gnubg's, by kind of position: bias and spread of equity.
+
+    .venv/bin/python benchmarks/td_calibration.py --db /work/scratch18/pos60.sqlite --positions 800 \\
+        --cache /tmp/calib.json --agents td:builtin,ply=0 td:builtin --show 5
+
+`td_move_error.py` says how much equity an agent's choices lose; this says where its values go wrong.
+Positions: afterstates (a play made, the other side to roll) replayed from the games of an arena
+database and drawn with --seed. Judge: gnubg's cubeless outputs at --judge-ply (cached in --cache),
+turned into the equity of the side that has just moved; gnubg 0-ply's own row is the reference. For each agent (a `td:` spec, valued at its own
+ply, with its own options) the table gives, per kind of position, the mean of (agent − judge) and its
+root mean square; with --outputs, the same for the six probabilities of agents that play at 0-ply.
+
+Kinds (`games.backgammon_features.position_kind`): `race` (no contact); `backgame` (contact, and some side
+holds two or more points in the other side's home board: a backgame's deep anchors or a two-point holding
+game); `contact` (the rest).
+--show K draws the K positions where the first agent is furthest from the judge.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import random
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+
+import games
+from games.backgammon import BackgammonState
+from games.backgammon_features import POSITION_KINDS, position_kind
+from games.base import CHANCE
+from selfplay.agents import make_agent
+from selfplay.gnubg import Gnubg, GnubgError, eval_context, gnubg_board
+from training.td.agent import TDAgent
+from training.td.lookahead import forward, outputs
+from training.td.search import afterstate_equity
+from training.threads import torch_threads
+
+OUTPUT_NAMES = ("win", "win g", "win bg", "loss", "lose g", "lose bg")
+
+
+def sample_afterstates(db: Path, n: int, seed: int) -> list[BackgammonState]:
+    """`n` afterstates of plays (the other side to roll) drawn with `seed` from the database's games."""
+    game = games.make("backgammon")
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    rows = con.execute("select actions from games order by id").fetchall()
+    con.close()
+    found: list[BackgammonState] = []
+    for (actions,) in rows:
+        state, deciding = game.initial_state(), False
+        for a in json.loads(actions):
+            deciding = state.current_player not in (CHANCE,) and not state.is_terminal()
+            state = state.apply(a)
+            if deciding and state.current_player == CHANCE:
+                found.append(state)  # type: ignore[arg-type]
+    drawn = random.Random(seed).sample(range(len(found)), min(n, len(found)))
+    return [found[i] for i in sorted(drawn)]
+
+
+def judged_outputs(gnubg: Gnubg, states: list[BackgammonState], ply: int, cache: Path | None) -> np.ndarray:
+    """gnubg's six cumulative outputs [N, 6] (OUTPUT_NAMES) for the side that has just moved, at `ply`."""
+    got: dict[str, list[float]] = json.loads(cache.read_text()) if cache and cache.exists() else {}
+    rows = []
+    for s in states:
+        key = f"{s.position_id()}:{s.turn}:{ply}"
+        if key not in got:
+            got[key] = gnubg.probabilities(gnubg_board(s), eval_context(ply=ply))  # the side on roll's view
+        w, wg, wbg, lg, lbg = got[key]
+        rows.append([1.0 - w, lg, lbg, w, wg, wbg])
+    if cache:
+        tmp = cache.with_suffix(".tmp")
+        tmp.write_text(json.dumps(got))
+        os.replace(tmp, cache)
+    return np.array(rows)
+
+
+def equity(v: np.ndarray) -> np.ndarray:
+    """Cubeless equity of cumulative outputs [N, 6]: P(win) + P(gammon+) + P(bg) − the same three losses."""
+    return v[:, 0] + v[:, 1] + v[:, 2] - v[:, 3] - v[:, 4] - v[:, 5]
+
+
+def agent_values(agent: TDAgent, states: list[BackgammonState]) -> tuple[np.ndarray, np.ndarray | None]:
+    """(equity [N] for the side that has just moved at the agent's ply, its 0-ply outputs [N, 6] or None)."""
+    eq = np.array([afterstate_equity(agent.net, agent.head, s, 1 - s.turn, agent.ply) for s in states])
+    if agent.ply != 0 or agent.head.n != 6:
+        return eq, None
+    outs = np.concatenate([outputs(forward(agent.net, [s], 1 - s.turn)) for s in states])
+    return eq, outs
+
+
+def main() -> None:
+    """Judge the afterstates, value them with each agent, print the tables."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--db", type=Path, required=True, help="an arena database of backgammon games")
+    p.add_argument("--positions", type=int, default=800)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--judge-ply", type=int, default=2)
+    p.add_argument("--cache", type=Path, default=None, help="JSON file of gnubg's outputs, reused across runs")
+    p.add_argument("--agents", nargs="+", required=True, help="td: specs")
+    p.add_argument("--outputs", action="store_true", help="also the six probabilities (0-ply agents)")
+    p.add_argument("--show", type=int, default=0, help="draw the first agent's K furthest positions")
+    args = p.parse_args()
+    if not args.db.is_file():
+        p.error(f"--db {args.db}: no such file (give an arena database of backgammon games)")
+    torch_threads(1)
+    game = games.make("backgammon")
+    agents = [make_agent(spec, game, seed=args.seed) for spec in args.agents]
+    for spec, a in zip(args.agents, agents, strict=True):
+        if not isinstance(a, TDAgent):
+            p.error(f"--agents {spec}: not a td: agent (this benchmark reads a network's values)")
+    try:
+        states = sample_afterstates(args.db, args.positions, args.seed)
+        with Gnubg(timeout=600.0) as gnubg:
+            judge = judged_outputs(gnubg, states, args.judge_ply, args.cache)
+            gnubg0 = judged_outputs(gnubg, states, 0, args.cache) if args.judge_ply else judge
+    except (sqlite3.Error, ValueError, GnubgError) as e:
+        p.error(f"{args.db}: {e}")
+    judge_eq = equity(judge)
+    kinds = np.array([position_kind(s.boards) for s in states])
+    counts = ", ".join(f"{int((kinds == k).sum())} {k}" for k in POSITION_KINDS)
+    print(f"{len(states)} afterstates ({counts}), judged by gnubg {args.judge_ply}-ply; agent − judge, equity:")
+    print(f"{'agent':50s} " + " ".join(f"{k + ' bias/rms':>20s}" for k in ("all", *POSITION_KINDS)))
+    first_err = None
+    rows = [(spec, *agent_values(agent, states)) for spec, agent in zip(args.agents, agents, strict=True)]
+    for spec, eq, outs in [*rows, ("gnubg 0-ply (reference)", equity(gnubg0), None)]:
+        err = eq - judge_eq
+        first_err = err if first_err is None else first_err
+        cells = []
+        for k in ("all", *POSITION_KINDS):
+            m = np.ones(len(states), bool) if k == "all" else kinds == k
+            cells.append(f"{err[m].mean():+.3f} / {math.sqrt((err[m] ** 2).mean()):.3f}" if m.any() else "—")
+        print(f"{spec:50s} " + " ".join(f"{c:>20s}" for c in cells))
+        if args.outputs and outs is not None:
+            d = outs - judge
+            print("    outputs bias/rms: " + ", ".join(
+                f"{name} {d[:, i].mean():+.3f}/{math.sqrt((d[:, i] ** 2).mean()):.3f}" for i, name in enumerate(OUTPUT_NAMES)
+            ))  # fmt: skip
+    if args.show and first_err is not None:
+        for i in np.argsort(-np.abs(first_err))[: args.show]:
+            s = states[i]
+            print(f"\n{args.agents[0]}: {first_err[i] + judge_eq[i]:+.3f}, gnubg {judge_eq[i]:+.3f} ({kinds[i]}), "
+                  f"for the side that has just moved; Position ID {s.position_id()}")  # fmt: skip
+            print(s.render(viewer=1 - s.turn))
+
+
+if __name__ == "__main__":
+    main()

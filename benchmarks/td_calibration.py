@@ -14,6 +14,13 @@ Kinds (`games.backgammon_features.position_kind`): `race` (no contact); `backgam
 holds two or more points in the other side's home board: a backgame's deep anchors or a two-point holding
 game); `contact` (the rest).
 --show K draws the K positions where the first agent is furthest from the judge.
+
+--rollouts N asks whether the first agent's values are even right for its own play: from the first
+--rollout-positions afterstates of each kind it plays N games against itself (as its spec plays: give a
+0-ply one), and compares its value and the judge's with the mean outcome; the root mean square is
+corrected for the rollouts' own noise (the mean of each position's sample variance / N is subtracted from
+the mean squared difference). A value far from its own rollouts where the judge is near them is a value
+the network has not learnt yet, not a difference of style.
 """
 
 from __future__ import annotations
@@ -31,7 +38,7 @@ import numpy as np
 import games
 from games.backgammon import BackgammonState
 from games.backgammon_features import POSITION_KINDS, position_kind
-from games.base import CHANCE
+from games.base import CHANCE, sample_outcome
 from selfplay.agents import make_agent
 from selfplay.gnubg import Gnubg, GnubgError, eval_context, gnubg_board
 from training.td.agent import TDAgent
@@ -91,6 +98,50 @@ def agent_values(agent: TDAgent, states: list[BackgammonState]) -> tuple[np.ndar
     return eq, outs
 
 
+def rollout_outcomes(agent: TDAgent, state: BackgammonState, n: int, rng: random.Random) -> np.ndarray:
+    """The payoffs [n] for the side that has just moved of `n` games the agent plays against itself from `state`."""
+    mover = 1 - state.turn
+    out = np.empty(n)
+    for r in range(n):
+        s = state
+        while not s.is_terminal():
+            s = s.apply(sample_outcome(s, rng) if s.current_player == CHANCE else agent.act(s))
+        out[r] = s.returns()[mover]
+    return out
+
+
+def self_consistency(
+    agent: TDAgent,
+    states: list[BackgammonState],
+    kinds: np.ndarray,
+    judge_eq: np.ndarray,
+    n: int,
+    per_kind: int,
+    seed: int,
+) -> None:
+    """Print, by kind, how far the agent's and the judge's values are from the mean of the agent's own rollouts."""
+    rng = random.Random(seed)
+    print(f"\nself-consistency: {n} rollouts of the first agent's own play from up to {per_kind} afterstates per kind")
+    print(
+        f"{'kind':10s} {'n':>4s} {'noise var':>9s} {'agent − rollouts bias/rms':>26s} {'judge − rollouts bias/rms':>26s}"
+    )
+    for k in POSITION_KINDS:
+        idx = np.flatnonzero(kinds == k)[:per_kind]
+        if len(idx) == 0:
+            continue
+        values = np.array(
+            [afterstate_equity(agent.net, agent.head, states[i], 1 - states[i].turn, agent.ply) for i in idx]
+        )
+        outcomes = [rollout_outcomes(agent, states[i], n, rng) for i in idx]
+        mean = np.array([o.mean() for o in outcomes])
+        noise = float(np.mean([o.var(ddof=1) / n for o in outcomes])) if n > 1 else 0.0
+        cells = []
+        for v in (values, judge_eq[idx]):
+            d = v - mean
+            cells.append(f"{d.mean():+.3f} / {math.sqrt(max((d**2).mean() - noise, 0.0)):.3f}")
+        print(f"{k:10s} {len(idx):4d} {noise:9.4f} {cells[0]:>26s} {cells[1]:>26s}")
+
+
 def main() -> None:
     """Judge the afterstates, value them with each agent, print the tables."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -102,6 +153,8 @@ def main() -> None:
     p.add_argument("--agents", nargs="+", required=True, help="td: specs")
     p.add_argument("--outputs", action="store_true", help="also the six probabilities (0-ply agents)")
     p.add_argument("--show", type=int, default=0, help="draw the first agent's K furthest positions")
+    p.add_argument("--rollouts", type=int, default=0, help="N games of the first agent's own play per position")
+    p.add_argument("--rollout-positions", type=int, default=50, help="afterstates of each kind to roll out")
     args = p.parse_args()
     if not args.db.is_file():
         p.error(f"--db {args.db}: no such file (give an arena database of backgammon games)")
@@ -144,6 +197,8 @@ def main() -> None:
             print(f"\n{args.agents[0]}: {first_err[i] + judge_eq[i]:+.3f}, gnubg {judge_eq[i]:+.3f} ({kinds[i]}), "
                   f"for the side that has just moved; Position ID {s.position_id()}")  # fmt: skip
             print(s.render(viewer=1 - s.turn))
+    if args.rollouts:
+        self_consistency(agents[0], states, kinds, judge_eq, args.rollouts, args.rollout_positions, args.seed)
 
 
 if __name__ == "__main__":

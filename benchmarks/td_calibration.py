@@ -160,7 +160,12 @@ def main() -> None:
         p.error(f"--db {args.db}: no such file (give an arena database of backgammon games)")
     torch_threads(1)
     game = games.make("backgammon")
-    agents = [make_agent(spec, game, seed=args.seed) for spec in args.agents]
+    agents = []
+    for spec in args.agents:
+        try:
+            agents.append(make_agent(spec, game, seed=args.seed))
+        except ValueError as e:  # AgentSpecError, CheckpointError
+            p.error(f"--agents {spec}: {e}")
     for spec, a in zip(args.agents, agents, strict=True):
         if not isinstance(a, TDAgent):
             p.error(f"--agents {spec}: not a td: agent (this benchmark reads a network's values)")

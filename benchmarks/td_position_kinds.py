@@ -88,10 +88,14 @@ def main() -> None:
         except (sqlite3.Error, ValueError) as e:
             p.error(f"--db {args.db}: {e}")
         return
+    if any(k < 0 for k in args.random_start):
+        p.error(f"--random-start {args.random_start}: give each k >= 0")
     for k in args.random_start:
-        if k < 0:
-            p.error(f"--random-start {k}: give k >= 0")
-        print(line(f"{args.agent} self-play, random_start {k}", self_play_kinds(args.agent, args.games, k, args.seed)))
+        try:
+            counts = self_play_kinds(args.agent, args.games, k, args.seed)
+        except ValueError as e:  # AgentSpecError, CheckpointError
+            p.error(f"--agent {args.agent}: {e}")
+        print(line(f"{args.agent} self-play, random_start {k}", counts))
 
 
 if __name__ == "__main__":

@@ -34,6 +34,7 @@ import sqlite3
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 import games
 from games.backgammon import BackgammonState
@@ -132,7 +133,7 @@ def self_consistency(
         values = np.array(
             [afterstate_equity(agent.net, agent.head, states[i], 1 - states[i].turn, agent.ply) for i in idx]
         )
-        outcomes = [rollout_outcomes(agent, states[i], n, rng) for i in idx]
+        outcomes = [rollout_outcomes(agent, states[i], n, rng) for i in tqdm(idx, desc=f"{k} rollouts", leave=False)]
         mean = np.array([o.mean() for o in outcomes])
         noise = float(np.mean([o.var(ddof=1) / n for o in outcomes])) if n > 1 else 0.0
         cells = []

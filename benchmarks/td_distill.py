@@ -22,10 +22,13 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from games import Game
 from games.spec import make_game
 from training import checkpoints
 from training.td import KIND, load_checkpoint, save_checkpoint
+from training.td.config import TDConfig
 from training.td.distill import distill, fit, lookahead_targets, sample_positions
+from training.td.network import TDNetwork
 from training.threads import single_threaded
 
 
@@ -52,13 +55,15 @@ def main() -> None:
     net, head, cfg, payload = load_checkpoint(args.init, game)
     t0 = time.perf_counter()
     if args.fits:
+        fits = parse_fits(args.fits)
+        if fits is None:
+            p.error(f"--fits {args.fits!r}: give ALPHA:EPOCHS pairs, comma-separated, e.g. 0.01:3,0.05:5")
         exact = not args.no_exact
         found = sample_positions(game, net, head, args.positions, random.Random(args.seed), exact)
         targets = lookahead_targets(net, head, found, exact)
         print(f"{len(found)} positions sampled and valued in {time.perf_counter() - t0:.0f} s")
         out = Path(args.out)
-        for pair in args.fits.split(","):
-            alpha, epochs = float(pair.split(":")[0]), int(pair.split(":")[1])
+        for alpha, epochs in fits:
             net, head, cfg, payload = load_checkpoint(args.init, game)
             loss = fit(net, found, targets, alpha, epochs, random.Random(args.fit_seed))
             dest = out.with_name(f"{out.stem}-a{alpha:g}-e{epochs}{out.suffix}")
@@ -78,7 +83,22 @@ def main() -> None:
     print(f"wrote {write(Path(args.out), net, game, cfg, payload)}")
 
 
-def write(dest: Path, net, game, cfg, payload: dict) -> Path:  # noqa: ANN001
+def parse_fits(text: str) -> list[tuple[float, int]] | None:
+    """[(alpha, epochs)] from "A:E,A:E,..." (alpha > 0, epochs >= 1); None if it does not read so."""
+    fits = []
+    for pair in text.split(","):
+        try:
+            a, e = pair.split(":")
+            alpha, epochs = float(a), int(e)
+        except ValueError:
+            return None
+        if not (alpha > 0 and epochs >= 1):
+            return None
+        fits.append((alpha, epochs))
+    return fits
+
+
+def write(dest: Path, net: TDNetwork, game: Game, cfg: TDConfig, payload: dict) -> Path:
     """The fitted network in the shipped form, with the source's counts and play defaults."""
     extra = payload.get("extra") or {}
     return save_checkpoint(

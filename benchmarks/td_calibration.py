@@ -41,6 +41,7 @@ from games.backgammon import BackgammonState
 from games.backgammon_features import POSITION_KINDS, position_kind
 from games.base import CHANCE, sample_outcome
 from selfplay.agents import make_agent
+from selfplay.analysis.records import chance_afterstates, stored_states
 from selfplay.gnubg import Gnubg, GnubgError, eval_context, gnubg_board
 from training.td.agent import TDAgent
 from training.td.lookahead import forward, outputs
@@ -52,20 +53,9 @@ OUTPUT_NAMES = ("win", "win g", "win bg", "loss", "lose g", "lose bg")
 
 def sample_afterstates(db: Path, n: int, seed: int) -> list[BackgammonState]:
     """`n` afterstates of plays (the other side to roll) drawn with `seed` from the database's games."""
-    game = games.make("backgammon")
-    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
-    rows = con.execute("select actions from games order by id").fetchall()
-    con.close()
-    found: list[BackgammonState] = []
-    for (actions,) in rows:
-        state, deciding = game.initial_state(), False
-        for a in json.loads(actions):
-            deciding = state.current_player not in (CHANCE,) and not state.is_terminal()
-            state = state.apply(a)
-            if deciding and state.current_player == CHANCE:
-                found.append(state)  # type: ignore[arg-type]
+    found = [b for states in stored_states(db, games.make("backgammon")) for b in chance_afterstates(states)]
     drawn = random.Random(seed).sample(range(len(found)), min(n, len(found)))
-    return [found[i] for i in sorted(drawn)]
+    return [found[i] for i in sorted(drawn)]  # type: ignore[misc]
 
 
 def judged_outputs(gnubg: Gnubg, states: list[BackgammonState], ply: int, cache: Path | None) -> np.ndarray:

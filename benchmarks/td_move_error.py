@@ -36,25 +36,17 @@ from games.backgammon import BackgammonState
 from games.backgammon_features import position_kind
 from games.base import CHANCE
 from selfplay.agents import make_agent
+from selfplay.analysis.records import stored_states
 from selfplay.gnubg import Gnubg, GnubgAgent, GnubgError, _turn_start, eval_context, game_over, game_points, gnubg_board
 from training.threads import torch_threads
 
 
 def sample_states(db: Path, n: int, seed: int) -> list[BackgammonState]:
     """`n` turn starts (≥ 2 distinct plays) drawn with `seed` from the database's games, replayed once."""
-    game = games.make("backgammon")
-    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
-    rows = con.execute("select id, actions from games order by id").fetchall()
-    con.close()
-    found: list[BackgammonState] = []  # in replay order: by game id, then step
-    for _, actions in rows:
-        state = game.initial_state()
-        for a in json.loads(actions):
-            if state.current_player != CHANCE and _turn_start(state) and len(state.plays()) >= 2:
-                found.append(state)
-            state = state.apply(a)
+    found = [s for states in stored_states(db, games.make("backgammon")) for s in states  # by game id, then step
+             if s.current_player != CHANCE and not s.is_terminal() and _turn_start(s) and len(s.plays()) >= 2]  # fmt: skip
     drawn = random.Random(seed).sample(range(len(found)), min(n, len(found)))
-    return [found[i] for i in sorted(drawn)]
+    return [found[i] for i in sorted(drawn)]  # type: ignore[misc]
 
 
 class Judge:

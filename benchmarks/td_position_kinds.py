@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import json
 import random
 import sqlite3
 from pathlib import Path
@@ -23,6 +22,7 @@ import games
 from games.backgammon_features import POSITION_KINDS, position_kind
 from games.base import CHANCE, sample_outcome
 from selfplay.agents import make_agent
+from selfplay.analysis.records import chance_afterstates, stored_states
 from training.td.config import TDConfig
 from training.td.game import random_start
 from training.threads import torch_threads
@@ -48,19 +48,11 @@ def self_play_kinds(spec: str, n_games: int, k: int, seed: int) -> collections.C
 
 def recorded_kinds(db: Path) -> collections.Counter:
     """Kinds of the afterstates of every play in an arena database's backgammon games."""
-    game = games.make("backgammon")
-    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
-    rows = con.execute("select actions from games order by id").fetchall()
-    con.close()
-    counts: collections.Counter = collections.Counter()
-    for (actions,) in rows:
-        state = game.initial_state()
-        for a in json.loads(actions):
-            deciding = state.current_player != CHANCE and not state.is_terminal()
-            state = state.apply(a)
-            if deciding and state.current_player == CHANCE:
-                counts[position_kind(state.boards)] += 1
-    return counts
+    return collections.Counter(
+        position_kind(b.boards)  # type: ignore[attr-defined]
+        for states in stored_states(db, games.make("backgammon"))
+        for b in chance_afterstates(states)
+    )
 
 
 def line(label: str, counts: collections.Counter) -> str:

@@ -267,6 +267,35 @@ def test_a_stored_arena_game(tmp_path, capsys):
     assert "has no game with id 999" in capsys.readouterr().err
 
 
+def test_stored_states_replay_a_databases_games_and_chance_afterstates_are_the_other_side_to_roll(tmp_path):
+    from selfplay.analysis.records import chance_afterstates, stored_states
+    from selfplay.arena.match import play_game
+    from selfplay.arena.store import Store
+
+    bg, ttt = games.make("backgammon"), games.make("tictactoe")
+    db = tmp_path / "arena.sqlite"
+    with Store(db) as store:
+        for seed in (3, 4):
+            store.record(play_game(bg, [make_agent("random", bg, seed=seed), make_agent("pubeval", bg)], seed=seed))
+        store.record(play_game(ttt, [make_agent("random", ttt, seed=1), make_agent("random", ttt, seed=2)], seed=1))
+    with Store(db, readonly=True) as store:
+        recorded = [g for g in store.games() if g.game == "backgammon"]
+    replayed = list(stored_states(db, bg))
+    assert len(replayed) == 2 and len(list(stored_states(db, ttt))) == 1
+    for stored, states in zip(recorded, replayed, strict=True):
+        assert states[0] == bg.initial_state() and len(states) == len(stored.actions) + 1
+        assert states[-1].is_terminal() and states[-1].returns() == stored.payoffs
+        turns = split_turns(states[0], stored.actions)
+        decided = [start for start, _ in turns if not start.is_chance()]
+        after = chance_afterstates(states)
+        assert len(after) == len(decided) - 1  # every play but the last, which ended the game
+        starts_after_rolls = [start for start, _ in turns if start.is_chance()][1:]  # the opening roll follows no play
+        assert [s.key() for s in after] == [s.key() for s in starts_after_rolls]
+    assert chance_afterstates(list(stored_states(db, ttt))[0]) == []  # no chance: no afterstates before a roll
+    with pytest.raises(ValueError, match="no arena database"):
+        list(stored_states(tmp_path / "none.sqlite", bg))
+
+
 def test_play_offers_analyze_after_a_finished_game(tmp_path):
     game = games.make("tictactoe")
     moves = iter(["b2", "c3", "b1", "a2"])  # X's moves; O is scripted by a minimax seat

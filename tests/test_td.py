@@ -12,6 +12,7 @@ import pytest
 import torch
 
 import games
+from games.base import sample_outcome
 from selfplay.agents import AgentSpecError, make_agent
 from selfplay.arena.match import play_game, play_match
 from selfplay.cli import main
@@ -400,6 +401,51 @@ def test_random_start_opens_games_with_random_plays_that_are_not_learned_from():
     again = [_random_start(TTT, cfg, random.Random(s)) for s in range(40)]
     assert [s.key() for s in starts] == [s.key() for s in again]
     assert _random_start(TTT, TDConfig(), random.Random(0)).key() == TTT.initial_state().key()
+
+
+def test_start_positions_open_a_share_of_the_games_at_listed_positions(tmp_path):
+    from training.td import random_start as _random_start
+
+    bg = games.make("backgammon")
+    opening = bg.initial_state().apply(sample_outcome(bg.initial_state(), random.Random(0)))
+    after = opening.plays()[0].afterstate  # the other side to roll
+    lines = [f"{after.position_id()} {'XO'[after.turn]}", "4HPwATDgc/ABMA O"]
+    listed = tmp_path / "starts.txt"
+    listed.write_text(f"# two positions\n{lines[0]}\n\n{lines[1]}  # O to roll at the start\n")
+    keys = {bg.parse_position(line).key() for line in lines}
+    assert after.key() in keys  # the written line reads back as the same afterstate
+
+    every = TDConfig(start_positions=str(listed), start_share=1.0)
+    drawn = [_random_start(bg, every, random.Random(s)).key() for s in range(40)]
+    assert set(drawn) == keys  # only listed positions, both of them
+    half = TDConfig(start_positions=str(listed), start_share=0.5)
+    starts = [_random_start(bg, half, random.Random(s)) for s in range(400)]
+    from_list = sum(s.key() in keys and s.key() != bg.initial_state().key() for s in starts)
+    assert 150 <= from_list <= 250  # 200 expected; the rest open at the initial state (random_start = 0)
+    assert all(s.key() in keys or s.key() == bg.initial_state().key() for s in starts)
+    assert [s.key() for s in starts] == [_random_start(bg, half, random.Random(s)).key() for s in range(400)]
+
+
+def test_a_bad_start_positions_file_is_a_one_line_error_naming_its_line(tmp_path):
+    from training.td import start_states
+
+    bg = games.make("backgammon")
+    bad = tmp_path / "bad.txt"
+    bad.write_text("4HPwATDgc/ABMA O\n# fine so far\nnot-a-position X\n")
+    with pytest.raises(ValueError, match=r"bad.txt, line 3: cannot read backgammon position") as e:
+        start_states(bg, bad)
+    assert "\n" not in str(e.value)
+    with pytest.raises(ValueError, match="cannot read .*missing.txt"):
+        start_states(bg, tmp_path / "missing.txt")
+    (tmp_path / "empty.txt").write_text("# nothing\n")
+    with pytest.raises(ValueError, match="lists no positions"):
+        start_states(bg, tmp_path / "empty.txt")
+    with pytest.raises(ValueError, match="start_share"):
+        TDConfig(start_share=1.5).check()
+    out = tmp_path / "run"
+    with pytest.raises(ValueError, match="line 3"):
+        train(bg, TDConfig(games=1, start_positions=str(bad)), out)
+    assert not out.exists()  # refused before the run folder was made
 
 
 def test_builtin_on_another_game_is_a_one_line_spec_error():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -93,3 +94,34 @@ def stored_record(db: str | Path, game_id: int) -> GameRecord:
     game = make_game(stored.game)
     tags = {"Event": "arena", "Seed": str(stored.seed), "Result": stored.result}
     return GameRecord(game, game.initial_state(), list(stored.actions), tags, f"{db}, game {game_id}", stored.agents)
+
+
+def stored_states(db: str | Path, game: Game) -> Iterator[list[State]]:
+    """Every state of each stored game of `game` (any options) in the arena database `db`, replayed by `game`.
+
+    Games come in id order (the order they were recorded); each list runs from the initial state to the end,
+    chance nodes included.
+    """
+    from selfplay.arena.store import Store
+
+    if not Path(db).is_file():
+        raise ValueError(f"no arena database at {db}")
+    with Store(db, readonly=True) as store:
+        stored = sorted((g for g in store.iter_games() if g.game.split(",")[0] == game.name), key=lambda g: g.id)
+    for g in stored:
+        state = game.initial_state()
+        states = [state]
+        for a in g.actions:
+            state = state.apply(a)
+            states.append(state)
+        yield states
+
+
+def chance_afterstates(states: list[State]) -> list[State]:
+    """The afterstates in a replayed game: states a decision led to with a chance outcome next (backgammon: the
+    other side to roll)."""
+    return [
+        b
+        for a, b in zip(states, states[1:], strict=False)
+        if not a.is_chance() and not a.is_terminal() and b.is_chance()
+    ]

@@ -25,7 +25,7 @@ from training.td.checkpoint import (
     save_checkpoint,
 )
 from training.td.config import ACTIVATIONS, HEADS, TDConfig, field_docs
-from training.td.game import random_start, self_play_game
+from training.td.game import random_start, self_play_game, start_states
 from training.td.heads import Head
 from training.td.learner import TDLambda
 from training.td.lookahead import (
@@ -75,5 +75,6 @@ __all__ = [
     "self_play_game",
     "single_threaded",
     "split_flat",
+    "start_states",
     "train",
 ]

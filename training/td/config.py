@@ -37,6 +37,12 @@ class TDConfig:
     """ε-greedy exploration in self-play (0 for backgammon, where the dice explore)"""
     random_start: int = 0
     """exploring starts: open each self-play game with 0..random_start uniformly random plays, not learned from"""
+    start_positions: str = ""
+    """exploring starts from listed positions: a text file, one position per line in the game's notation
+    (backgammon: 'POSITION-ID O', the side to roll; '#' comments), e.g. afterstates of gnubg's games; '' for none"""
+    start_share: float = 0.5
+    """with start_positions: the share of self-play games that open at a listed position drawn uniformly
+    (the others open as random_start says)"""
     cut_traces: bool = True
     """on an exploratory play, back up the greedy play's value instead and restart the trace (Watkins-style)"""
     exact: bool = False
@@ -83,7 +89,7 @@ class TDConfig:
             raise ValueError(f"activation must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}")
         if self.outputs not in HEADS:
             raise ValueError(f"outputs must be one of {', '.join(HEADS)}, got {self.outputs!r}")
-        for name in ("lam", "gamma", "epsilon"):
+        for name in ("lam", "gamma", "epsilon", "start_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if self.alpha <= 0 or self.alpha_halflife < 0 or self.init_scale < 0:

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import random
+from pathlib import Path
 
 import numpy as np
 
-from games import Game, State
+from games import Game, NotationError, State
 from games.base import sample_outcome
 from training.td.config import TDConfig
 from training.td.heads import Head
@@ -64,7 +65,12 @@ def self_play_game(
 
 
 def random_start(game: Game, cfg: TDConfig, rng: random.Random) -> State:
-    """The initial state, or (cfg.random_start > 0) a live state 0..random_start random plays into the game."""
+    """The opening state of a self-play game: with cfg.start_positions, a listed position for a cfg.start_share
+    of the games; else the initial state, or (cfg.random_start > 0) a live state 0..random_start random plays in."""
+    if cfg.start_positions:  # the draw only happens with a list, so runs without one replay as before
+        starts = start_states(game, cfg.start_positions)
+        if rng.random() < cfg.start_share:
+            return starts[rng.randrange(len(starts))]
     if cfg.random_start <= 0:
         return game.initial_state()
     while True:
@@ -78,6 +84,45 @@ def random_start(game: Game, cfg: TDConfig, rng: random.Random) -> State:
             k -= 1
         if not node.is_terminal():
             return node
+
+
+_STARTS: dict[tuple[str, str, str], list[State]] = {}
+
+
+def start_states(game: Game, path: str | Path) -> list[State]:
+    """The live positions listed in `path` (one per line in the game's notation), read once per process.
+
+    ValueError naming the file, the line and what is accepted when a line does not parse or is a finished game.
+    """
+    key = (game.name, repr(sorted(game.options.items())), str(path))
+    if key not in _STARTS:
+        _STARTS[key] = _read_starts(game, Path(path))
+    return _STARTS[key]
+
+
+def _read_starts(game: Game, path: Path) -> list[State]:
+    try:
+        lines = path.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"start_positions: cannot read {path} ({e.__class__.__name__}): give a text file with one "
+                         f"{game.name} position per line") from None  # fmt: skip
+    states = []
+    for lineno, line in enumerate(lines, 1):
+        text = line.split("#", 1)[0].strip()
+        if not text:
+            continue
+        try:
+            state = game.parse_position(text)
+        except NotationError as e:
+            raise ValueError(f"start_positions: {path}, line {lineno}: {e}") from None
+        if state.is_terminal():
+            raise ValueError(
+                f"start_positions: {path}, line {lineno}: {text!r} is a finished game; list live positions"
+            )
+        states.append(state)
+    if not states:
+        raise ValueError(f"start_positions: {path} lists no positions (one {game.name} position per line)")
+    return states
 
 
 def _images(game: Game, after: State, mover: int, cfg: TDConfig) -> np.ndarray | None:

@@ -27,7 +27,7 @@ from training.evaluation import EvalReport, EvalRequest, Evaluator, Opponent
 from training.run import RunFolder
 from training.td.checkpoint import fork_network, restore_run, save_checkpoint
 from training.td.config import TDConfig
-from training.td.game import self_play_game
+from training.td.game import self_play_game, start_states
 from training.td.learner import TDLambda
 from training.td.network import TDNetwork, build_network
 from training.td.workers import parallel_round, worker_pool, worker_setup
@@ -83,6 +83,8 @@ def train(
     dice from cfg.seed; wider cfg.hidden widens it, same function), evaluated first as the run's opening row.
     """
     cfg.check()
+    if cfg.start_positions:
+        start_states(game, cfg.start_positions)  # a bad list is an error before the run folder is touched
     if init is not None and resume:
         raise ValueError("init starts a new run from a network; resume continues this one: give one")
     forked = fork_network(init, game, cfg) if init is not None else None  # checked before the folder is opened

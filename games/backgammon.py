@@ -76,7 +76,7 @@ from itertools import chain
 
 import numpy as np
 
-from games.backgammon_features import NUM_EXTENDED, NUM_FEATURES, extended_features, hand_features
+from games.backgammon_features import NUM_EXTENDED, NUM_FEATURES, extended_features, hand_features, in_contact
 from games.base import (
     CHANCE,
     TERMINAL,
@@ -310,10 +310,7 @@ class Backgammon(Game):
 
     def position_class(self, state: State) -> int:
         """0 while the two armies can still meet (contact), 1 in a pure race (no checker has an opposing one ahead)."""
-        a, b = state.boards
-        rear_a = next((i for i in range(25, 0, -1) if a[i]), 0)
-        rear_b = next((i for i in range(25, 0, -1) if b[i]), 0)
-        return 0 if rear_a + rear_b > 25 else 1
+        return 0 if in_contact(state.boards) else 1
 
     def exact_value(self, state: State, player: int) -> float | None:
         """`player`'s exact cubeless expected payoff from the one-sided bear-off database (games/backgammon_bearoff.py),

@@ -287,16 +287,21 @@ def extended_features(boards: np.ndarray) -> np.ndarray:
 POSITION_KINDS = ("contact", "backgame", "race")
 
 
+def in_contact(boards: tuple[Sequence[int], Sequence[int]]) -> bool:
+    """Whether the two armies can still meet: the sides' rearmost checkers have not passed each other."""
+    a, b = boards
+    rear_a = next((i for i in range(25, 0, -1) if a[i]), 0)
+    rear_b = next((i for i in range(25, 0, -1) if b[i]), 0)
+    return rear_a + rear_b > 25
+
+
 def position_kind(boards: tuple[Sequence[int], Sequence[int]]) -> str:
     """race (no contact), backgame (contact, and a side holds two or more points in the other's home board), or contact.
 
     `boards` are both sides' 26 counts in their own frames (a state's `boards`); the other side's home
     board is a side's own points 19-24. For telling apart where an evaluator goes wrong (benchmarks).
     """
-    a, b = boards
-    rear_a = next((i for i in range(25, 0, -1) if a[i]), 0)
-    rear_b = next((i for i in range(25, 0, -1) if b[i]), 0)
-    if rear_a + rear_b <= 25:
+    if not in_contact(boards):
         return "race"
     if any(sum(side[p] >= 2 for p in range(19, 25)) >= 2 for side in boards):
         return "backgame"

@@ -282,6 +282,7 @@ def test_stored_states_replay_a_databases_games_and_chance_afterstates_are_the_o
         recorded = [g for g in store.games() if g.game == "backgammon"]
     replayed = list(stored_states(db, bg))
     assert len(replayed) == 2 and len(list(stored_states(db, ttt))) == 1
+    assert len(list(stored_states(db, bg, agent="pubeval"))) == 2 and not list(stored_states(db, bg, agent="td:"))
     for stored, states in zip(recorded, replayed, strict=True):
         assert states[0] == bg.initial_state() and len(states) == len(stored.actions) + 1
         assert states[-1].is_terminal() and states[-1].returns() == stored.payoffs

@@ -96,8 +96,9 @@ def stored_record(db: str | Path, game_id: int) -> GameRecord:
     return GameRecord(game, game.initial_state(), list(stored.actions), tags, f"{db}, game {game_id}", stored.agents)
 
 
-def stored_states(db: str | Path, game: Game) -> Iterator[list[State]]:
-    """Every state of each stored game of `game` (any options) in the arena database `db`, replayed by `game`.
+def stored_states(db: str | Path, game: Game, agent: str = "") -> Iterator[list[State]]:
+    """Every state of each stored game of `game` (any options) in the arena database `db`, replayed by `game`;
+    with `agent`, only the games where one side's spec contains that text.
 
     Games come in id order (the order they were recorded); each list runs from the initial state to the end,
     chance nodes included.
@@ -107,7 +108,10 @@ def stored_states(db: str | Path, game: Game) -> Iterator[list[State]]:
     if not Path(db).is_file():
         raise ValueError(f"no arena database at {db}")
     with Store(db, readonly=True) as store:
-        stored = sorted((g for g in store.iter_games() if g.game.split(",")[0] == game.name), key=lambda g: g.id)
+        stored = sorted(
+            (g for g in store.iter_games() if g.game.split(",")[0] == game.name and any(agent in a for a in g.agents)),
+            key=lambda g: g.id,
+        )
     for g in stored:
         state = game.initial_state()
         states = [state]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import random
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -446,6 +447,25 @@ def test_a_bad_start_positions_file_is_a_one_line_error_naming_its_line(tmp_path
     with pytest.raises(ValueError, match="line 3"):
         train(bg, TDConfig(games=1, start_positions=str(bad)), out)
     assert not out.exists()  # refused before the run folder was made
+
+
+def test_resuming_after_the_start_positions_file_changed_is_refused(tmp_path):
+    bg = games.make("backgammon")
+    listed = tmp_path / "starts.txt"
+    listed.write_text("4HPwATDgc/ABMA O\n")
+    cfg = TDConfig(games=2, hidden=[4], eval_every=2, start_positions=str(listed), start_share=1.0, seed=3)
+    out = tmp_path / "run"
+    train(bg, cfg, out)
+    listed.write_text("4HPwATDgc/ABMA O\n4HPwATDgc/ABMA X\n")  # another list under the same name
+    more = replace(cfg, games=3)
+    with pytest.raises(ValueError, match=r"starts.txt has changed since .*latest.pt was written") as e:
+        train(bg, more, out, resume=True)
+    assert "\n" not in str(e.value)
+    listed.write_text("4HPwATDgc/ABMA O\n")  # restored: the run goes on
+    assert train(bg, more, out, resume=True)["games"] == 3
+    other = tmp_path / "other.txt"  # a new list named on purpose is a change the user asked for
+    other.write_text("4HPwATDgc/ABMA X\n")
+    assert train(bg, replace(cfg, games=4, start_positions=str(other)), out, resume=True)["games"] == 4
 
 
 def test_builtin_on_another_game_is_a_one_line_spec_error():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import random
 from collections.abc import Sequence
@@ -16,6 +17,7 @@ from games import Game
 from games import make as make_game
 from training import checkpoints
 from training.td.config import TDConfig
+from training.td.game import start_positions_sha256
 from training.td.heads import Head
 from training.td.learner import TDLambda
 from training.td.network import TDNetwork, copy_as_race, ensemble, input_size, widened, with_inputs
@@ -46,6 +48,8 @@ def save_checkpoint(
         extra["play_defaults"] = dict(play_defaults)
     if not slim:
         extra["alpha"] = cfg.alpha_at(games_done)  # the "optimiser": plain SGD on the TD error
+        if cfg.start_positions:  # a resume checks that the games still open from the same list
+            extra["start_positions_sha256"] = start_positions_sha256(game, cfg.start_positions)
         if rng is not None:
             extra["rng"] = _rng_state(rng)
         if td is not None:
@@ -232,12 +236,30 @@ def check_extends(trained: Game, game: Game, path: str | Path, samples: int = 4)
         )
 
 
+def _check_start_positions(path: str | Path, cfg: TDConfig, payload: dict[str, Any]) -> None:
+    """A resumed run whose start_positions file changed under the same name would silently open other games."""
+    saved = payload.get("extra", {}).get("start_positions_sha256")
+    listed = cfg.start_positions
+    if not saved or not listed or listed != payload.get("config", {}).get("start_positions"):
+        return  # no list then, or a new one named on purpose (`--set start_positions=OTHER`)
+    try:
+        now = hashlib.sha256(Path(listed).read_bytes()).hexdigest()
+    except OSError as e:
+        raise ValueError(f"start_positions: cannot read {listed} ({e.__class__.__name__})") from None
+    if now != saved:
+        raise ValueError(
+            f"start_positions: {listed} has changed since {path} was written (sha256 {saved[:12]}… then, {now[:12]}… "
+            "now): restore it to resume this run, or give the new list under another name to change it on purpose"
+        )
+
+
 def restore_run(
     path: str | Path, game: Game, cfg: TDConfig
 ) -> tuple[TDNetwork, Head, TDLambda, random.Random, int, int]:
     """Everything to continue a run exactly: (net, head, td, rng, games, turns); the architecture must match."""
     net, head, payload = _network_for(path, game, cfg, widen=False)
     extra = payload.get("extra", {})
+    _check_start_positions(path, cfg, payload)
     td = TDLambda(net, head, cfg.lam, cfg.gamma)
     for e, saved_e in zip(td.traces, extra.get("traces", []), strict=False):
         e[...] = saved_e.numpy()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import random
 from pathlib import Path
 
@@ -86,7 +87,7 @@ def random_start(game: Game, cfg: TDConfig, rng: random.Random) -> State:
             return node
 
 
-_STARTS: dict[tuple[str, str, str], list[State]] = {}
+_STARTS: dict[tuple[str, str, str], tuple[list[State], str]] = {}
 
 
 def start_states(game: Game, path: str | Path) -> list[State]:
@@ -94,15 +95,25 @@ def start_states(game: Game, path: str | Path) -> list[State]:
 
     ValueError naming the file, the line and what is accepted when a line does not parse or is a finished game.
     """
+    return _starts(game, path)[0]
+
+
+def start_positions_sha256(game: Game, path: str | Path) -> str:
+    """The SHA-256 of the list `start_states` read (what this process's games open from), as hex."""
+    return _starts(game, path)[1]
+
+
+def _starts(game: Game, path: str | Path) -> tuple[list[State], str]:
     key = (game.name, repr(sorted(game.options.items())), str(path))
     if key not in _STARTS:
         _STARTS[key] = _read_starts(game, Path(path))
     return _STARTS[key]
 
 
-def _read_starts(game: Game, path: Path) -> list[State]:
+def _read_starts(game: Game, path: Path) -> tuple[list[State], str]:
     try:
-        lines = path.read_text().splitlines()
+        data = path.read_bytes()
+        lines = data.decode("utf-8").splitlines()
     except (OSError, UnicodeDecodeError) as e:
         raise ValueError(f"start_positions: cannot read {path} ({e.__class__.__name__}): give a text file with one "
                          f"{game.name} position per line") from None  # fmt: skip
@@ -122,7 +133,7 @@ def _read_starts(game: Game, path: Path) -> list[State]:
         states.append(state)
     if not states:
         raise ValueError(f"start_positions: {path} lists no positions (one {game.name} position per line)")
-    return states
+    return states, hashlib.sha256(data).hexdigest()
 
 
 def _images(game: Game, after: State, mover: int, cfg: TDConfig) -> np.ndarray | None:

@@ -16,7 +16,9 @@ reuses the judged plays). An agent's loss on a position is the judge's best minu
 Prints per agent the mean loss in millipoints per move with its standard error, the share of moves
 with a loss ≥ 0.04 / 0.08 / 0.16 (gnubg's doubtful / bad / very bad), CPU seconds per move, the mean
 loss on contact positions, on the backgames among them and on races (`games.backgammon_features.position_kind`),
-and each agent's paired difference from the first.
+and each agent's paired difference from the first. Standard errors are cluster-robust: the positions of one
+game (and of the two games of a colour-swapped pair, which share their dice) are not independent samples, so the
+error is taken over the pairs' sums (`selfplay.arena.stats.clustered_mean`).
 """
 
 from __future__ import annotations
@@ -36,17 +38,24 @@ from games.backgammon import BackgammonState
 from games.backgammon_features import position_kind
 from games.base import CHANCE
 from selfplay.agents import make_agent
-from selfplay.analysis.records import stored_states
+from selfplay.analysis.records import stored_games
+from selfplay.arena.stats import clustered_mean
 from selfplay.gnubg import Gnubg, GnubgAgent, GnubgError, _turn_start, eval_context, game_over, game_points, gnubg_board
 from training.threads import torch_threads
 
 
-def sample_states(db: Path, n: int, seed: int) -> list[BackgammonState]:
-    """`n` turn starts (≥ 2 distinct plays) drawn with `seed` from the database's games, replayed once."""
-    found = [s for states in stored_states(db, games.make("backgammon")) for s in states  # by game id, then step
-             if s.current_player != CHANCE and not s.is_terminal() and _turn_start(s) and len(s.plays()) >= 2]  # fmt: skip
-    drawn = random.Random(seed).sample(range(len(found)), min(n, len(found)))
-    return [found[i] for i in sorted(drawn)]  # type: ignore[misc]
+def sample_states(db: Path, n: int, seed: int) -> tuple[list[BackgammonState], list[object]]:
+    """`n` turn starts (≥ 2 distinct plays) drawn with `seed` from the database's games, replayed once, and each
+    one's cluster: its colour-swapped pair of games (they share the dice), else its game."""
+    found, clusters = [], []
+    for g, states in stored_games(db, games.make("backgammon")):  # by game id, then step
+        cluster = (g.run, g.pairing, g.pair) if g.pair is not None else g.id
+        for s in states:
+            if s.current_player != CHANCE and not s.is_terminal() and _turn_start(s) and len(s.plays()) >= 2:
+                found.append(s)
+                clusters.append(cluster)
+    drawn = sorted(random.Random(seed).sample(range(len(found)), min(n, len(found))))
+    return [found[i] for i in drawn], [clusters[i] for i in drawn]  # type: ignore[misc]
 
 
 class Judge:
@@ -109,7 +118,7 @@ def play_index(state: BackgammonState, actions: tuple[int, ...]) -> int:
     raise ValueError(f"play {actions} is not one of the {len(state.plays())} distinct plays")
 
 
-def plot_curve(losses: dict[str, list[float]], out: Path) -> None:
+def plot_curve(losses: dict[str, list[float]], clusters: list[object], out: Path) -> None:
     """Mean loss (± 1 se) against the checkpoint's games, one line per run folder (td:RUN/checkpoints/iter-N.pt)."""
     import matplotlib  # noqa: PLC0415
 
@@ -122,8 +131,8 @@ def plot_curve(losses: dict[str, list[float]], out: Path) -> None:
         if path.parent.name != "checkpoints" or not path.stem.startswith("iter-"):
             continue
         name = path.parent.parent.name + (" " + spec.split(",", 1)[1] if "," in spec else "")
-        se = statistics.stdev(ls) / math.sqrt(len(ls))
-        runs.setdefault(name, []).append((int(path.stem[5:]), 1000 * statistics.mean(ls), 1000 * se))
+        mean, se = clustered_mean(ls, clusters)
+        runs.setdefault(name, []).append((int(path.stem[5:]), 1000 * mean, 1000 * se))
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, pts in sorted(runs.items()):
         pts.sort()
@@ -161,7 +170,7 @@ def main() -> None:
     torch_threads(1)
     game = games.make("backgammon")
     try:
-        states = sample_states(args.db, args.positions, args.seed)
+        states, clusters = sample_states(args.db, args.positions, args.seed)
         gnubg = Gnubg(timeout=600.0)
     except (sqlite3.Error, ValueError, GnubgError) as e:
         p.error(f"{args.db}: {e}")
@@ -170,7 +179,10 @@ def main() -> None:
     for s in states:
         judge.prepare(s)
     judge.save()
-    print(f"{len(states)} positions judged by gnubg {args.judge_ply}-ply ({time.perf_counter() - t0:.0f} s new)")
+    print(
+        f"{len(states)} positions from {len(set(clusters))} games or colour-swapped pairs, judged by gnubg"
+        f" {args.judge_ply}-ply ({time.perf_counter() - t0:.0f} s new)"
+    )
     losses: dict[str, list[float]] = {}
     cpu: dict[str, float] = {}
     for spec in args.agents:
@@ -191,20 +203,19 @@ def main() -> None:
     )
     for spec, ls in losses.items():
         n = len(ls)
-        se = statistics.stdev(ls) / math.sqrt(n) if n > 1 else 0.0
+        mean, se = clustered_mean(ls, clusters)
         share = [sum(x >= th - 1e-9 for x in ls) / n for th in (0.04, 0.08, 0.16)]
-        d = [a - b for a, b in zip(ls, losses[first], strict=True)]
-        dse = statistics.stdev(d) / math.sqrt(n) if n > 1 else 0.0
-        diff = "" if spec == first else f"{1000 * statistics.mean(d):+.1f} ± {1000 * dse:.1f}"
+        dmean, dse = clustered_mean([a - b for a, b in zip(ls, losses[first], strict=True)], clusters)
+        diff = "" if spec == first else f"{1000 * dmean:+.1f} ± {1000 * dse:.1f}"
         print(
-            f"{spec:50s} {1000 * statistics.mean(ls):9.1f} {1000 * se:6.1f} "
+            f"{spec:50s} {1000 * mean:9.1f} {1000 * se:6.1f} "
             + " ".join(f"{100 * x:5.1f}%" for x in share)
             + f" {cpu[spec]:10.3f} {1000 * _mean([x for x, k in zip(ls, kinds, strict=True) if k != 'race']):7.1f}"
             + f" {1000 * _mean([x for x, k in zip(ls, kinds, strict=True) if k == 'backgame']):8.1f}"
             + f" {1000 * _mean([x for x, k in zip(ls, kinds, strict=True) if k == 'race']):5.1f}  {diff}"
         )
     if args.plot:
-        plot_curve(losses, args.plot)
+        plot_curve(losses, clusters, args.plot)
 
 
 if __name__ == "__main__":

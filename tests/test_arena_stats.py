@@ -2,13 +2,14 @@
 
 import math
 import random
+import statistics
 
 import numpy as np
 import pytest
 
 from selfplay.arena.ratings import K, fit_bradley_terry
 from selfplay.arena.sprt import PAIR_SCORES, SPRT, llr, mle_with_mean
-from selfplay.arena.stats import HeadToHead, elo_from_score, score_from_elo
+from selfplay.arena.stats import HeadToHead, clustered_mean, elo_from_score, score_from_elo
 
 
 def test_head_to_head_worked_example_60_20_20():
@@ -155,3 +156,18 @@ def test_sprt_bounds_and_bad_input():
         SPRT(10, 0)
     with pytest.raises(ValueError, match="a pair scores"):
         t.add_pair(0.7)
+
+
+def test_clustered_mean_takes_its_error_over_the_clusters_sums():
+    # values 1, 2 | 3 | 10 in clusters a, b, c: mean 4; cluster sums minus n_g·mean: 3 − 8, 3 − 4, 10 − 4
+    # se² = 3/2 · (25 + 1 + 36) / 4² = 5.8125
+    mean, se = clustered_mean([1.0, 2.0, 3.0, 10.0], ["a", "a", "b", "c"])
+    assert mean == pytest.approx(4.0) and se == pytest.approx(math.sqrt(5.8125))
+    # one value per cluster: the usual s / √n
+    xs = [1.0, 2.0, 3.0, 10.0]
+    assert clustered_mean(xs, range(4))[1] == pytest.approx(statistics.stdev(xs) / 2)
+    # positions of one game moving together: the error is larger than the independent one
+    assert clustered_mean([0.0, 0.0, 1.0, 1.0], [0, 0, 1, 1])[1] > clustered_mean([0.0, 0.0, 1.0, 1.0], range(4))[1]
+    assert math.isnan(clustered_mean([1.0, 2.0], ["g", "g"])[1])
+    with pytest.raises(ValueError, match="3 values but 2 cluster keys"):
+        clustered_mean([1.0, 2.0, 3.0], [0, 1])

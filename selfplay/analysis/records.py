@@ -6,9 +6,13 @@ import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from games import Game, State
 from games.spec import make_game
+
+if TYPE_CHECKING:
+    from selfplay.arena.store import StoredGame
 
 
 @dataclass
@@ -96,8 +100,8 @@ def stored_record(db: str | Path, game_id: int) -> GameRecord:
     return GameRecord(game, game.initial_state(), list(stored.actions), tags, f"{db}, game {game_id}", stored.agents)
 
 
-def stored_states(db: str | Path, game: Game, agent: str = "") -> Iterator[list[State]]:
-    """Every state of each stored game of `game` (any options) in the arena database `db`, replayed by `game`;
+def stored_games(db: str | Path, game: Game, agent: str = "") -> Iterator[tuple[StoredGame, list[State]]]:
+    """Each stored game of `game` (any options) in the arena database `db` with its states replayed by `game`;
     with `agent`, only the games where one side's spec contains that text.
 
     Games come in id order (the order they were recorded); each list runs from the initial state to the end,
@@ -118,6 +122,12 @@ def stored_states(db: str | Path, game: Game, agent: str = "") -> Iterator[list[
         for a in g.actions:
             state = state.apply(a)
             states.append(state)
+        yield g, states
+
+
+def stored_states(db: str | Path, game: Game, agent: str = "") -> Iterator[list[State]]:
+    """The replayed states of each game `stored_games` yields."""
+    for _, states in stored_games(db, game, agent):
         yield states
 
 

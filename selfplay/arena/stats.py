@@ -82,30 +82,47 @@ class HeadToHead:
         return f"+{self.wins} ={self.draws} -{self.losses}  score {100 * self.score:.1f}%  {elo}  LOS {100 * self.los:.1f}%"
 
 
+def clustered_mean(values: Sequence[float], clusters: Sequence[object]) -> tuple[float, float]:
+    """(mean of `values`, its cluster-robust standard error): samples sharing a `clusters` key (the positions of one
+    game, the two games of a colour-swapped pair) are not independent, so the error is taken over the clusters' sums.
+
+    se² = G/(G−1) · Σ_g (S_g − n_g·mean)² / n² for G clusters with sums S_g of n_g values; with one value per
+    cluster it is the usual s/√n, with equal-sized clusters the error of the cluster means. NaN below two clusters.
+    """
+    n = len(values)
+    if n != len(clusters):
+        raise ValueError(f"{n} values but {len(clusters)} cluster keys")
+    if n == 0:
+        return 0.0, math.nan
+    mean = sum(values) / n
+    sums: dict[object, list[float]] = {}
+    for key, x in zip(clusters, values, strict=True):
+        acc = sums.setdefault(key, [0.0, 0])
+        acc[0] += x
+        acc[1] += 1
+    g = len(sums)
+    if g < 2:
+        return mean, math.nan
+    var = g / (g - 1) * sum((total - count * mean) ** 2 for total, count in sums.values()) / n**2
+    return mean, math.sqrt(var)
+
+
 def points_per_game(points: Sequence[float], pairs: Sequence[int | None] = ()) -> tuple[float, float]:
     """(mean points per game, its standard error) of one side's payoffs (money play: cube × 1/2/3).
 
     The two games of a colour-swapped pair share their dice, so their results are not independent:
     when every game belongs to a complete pair (`pairs[i]` names game i's pair), the error is taken
-    over the pair means (n/2 independent samples); otherwise over the games. NaN error below two samples.
+    over the pairs (n/2 independent samples); otherwise over the games. NaN error below two samples.
     """
     n = len(points)
-    if n == 0:
-        return 0.0, math.nan
-    mean = sum(points) / n
-    samples = list(points)
-    if len(pairs) == n and all(p is not None for p in pairs):
-        grouped: dict[int, list[float]] = {}
-        for p, x in zip(pairs, points, strict=True):
-            grouped.setdefault(int(p), []).append(x)  # type: ignore[arg-type]
-        if len(grouped) >= 2 and all(len(v) == 2 for v in grouped.values()):
-            samples = [sum(v) / 2 for v in grouped.values()]
-    m = len(samples)
-    if m < 2:
-        return mean, math.nan
-    mu = sum(samples) / m
-    var = sum((x - mu) ** 2 for x in samples) / (m - 1)
-    return mean, math.sqrt(var / m)
+    clusters: Sequence[object] = range(n)
+    if n and len(pairs) == n and all(p is not None for p in pairs):
+        sizes: dict[int | None, int] = {}
+        for p in pairs:
+            sizes[p] = sizes.get(p, 0) + 1
+        if len(sizes) >= 2 and all(v == 2 for v in sizes.values()):
+            clusters = pairs
+    return clustered_mean(points, clusters)
 
 
 def ppg_text(points: Sequence[float], pairs: Sequence[int | None] = ()) -> str:

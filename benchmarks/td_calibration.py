@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import random
 import sqlite3
 from pathlib import Path
@@ -43,6 +42,7 @@ from games.base import CHANCE, sample_outcome
 from selfplay.agents import make_agent
 from selfplay.analysis.records import chance_afterstates, stored_states
 from selfplay.gnubg import Gnubg, GnubgError, eval_context, gnubg_board
+from training.run import atomic_write
 from training.td.agent import TDAgent
 from training.td.lookahead import forward, outputs
 from training.td.search import afterstate_equity
@@ -69,9 +69,7 @@ def judged_outputs(gnubg: Gnubg, states: list[BackgammonState], ply: int, cache:
         w, wg, wbg, lg, lbg = got[key]
         rows.append([1.0 - w, lg, lbg, w, wg, wbg])
     if cache:
-        tmp = cache.with_suffix(".tmp")
-        tmp.write_text(json.dumps(got))
-        os.replace(tmp, cache)
+        atomic_write(cache, json.dumps(got))
     return np.array(rows)
 
 

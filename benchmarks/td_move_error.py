@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import random
 import sqlite3
 import statistics
@@ -41,6 +40,7 @@ from selfplay.agents import make_agent
 from selfplay.analysis.records import stored_games
 from selfplay.arena.stats import clustered_mean
 from selfplay.gnubg import Gnubg, GnubgAgent, GnubgError, _turn_start, eval_context, game_over, game_points, gnubg_board
+from training.run import atomic_write
 from training.threads import torch_threads
 
 
@@ -105,9 +105,7 @@ class Judge:
 
     def save(self) -> None:
         if self.cache:
-            tmp = self.cache.with_suffix(".tmp")
-            tmp.write_text(json.dumps(self.values))
-            os.replace(tmp, self.cache)
+            atomic_write(self.cache, json.dumps(self.values))
 
 
 def play_index(state: BackgammonState, actions: tuple[int, ...]) -> int:

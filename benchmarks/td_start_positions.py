@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import os
 import sqlite3
 import sys
 from pathlib import Path
@@ -21,6 +20,7 @@ from pathlib import Path
 import games
 from games.backgammon_features import POSITION_KINDS, position_kind
 from selfplay.analysis.records import chance_afterstates, stored_states
+from training.run import atomic_write
 
 
 def afterstate_lines(dbs: list[Path], kinds: set[str], agent: str = "") -> tuple[list[str], collections.Counter]:
@@ -57,11 +57,12 @@ def main() -> None:
         sys.exit(f"td_start_positions: {e}")
     if not lines:
         sys.exit(f"td_start_positions: no backgammon afterstates of kinds {sorted(kinds)} in {args.db}")
-    tmp = args.out.with_name(args.out.name + ".tmp")
     which = f" played by {args.agent!r}" if args.agent else ""
     header = f"# afterstates of the backgammon games{which} in {', '.join(map(str, args.db))}\n"
-    tmp.write_text(header + "\n".join(lines) + "\n")
-    os.replace(tmp, args.out)
+    try:
+        atomic_write(args.out, header + "\n".join(lines) + "\n")
+    except OSError as e:
+        sys.exit(f"td_start_positions: cannot write --out {args.out}: {e}")
     total = sum(counts.values())
     shares = ", ".join(f"{k} {counts[k]} ({100 * counts[k] / total:.1f}%)" for k in POSITION_KINDS if k in kinds)
     print(f"{args.out}: {total} distinct afterstates: {shares}")

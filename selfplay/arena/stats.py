@@ -10,6 +10,7 @@ The standard formulas (as cutechess-cli and most engine testers print them):
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -115,14 +116,9 @@ def points_per_game(points: Sequence[float], pairs: Sequence[int | None] = ()) -
     over the pairs (n/2 independent samples); otherwise over the games. NaN error below two samples.
     """
     n = len(points)
-    clusters: Sequence[object] = range(n)
-    if n and len(pairs) == n and all(p is not None for p in pairs):
-        sizes: dict[int | None, int] = {}
-        for p in pairs:
-            sizes[p] = sizes.get(p, 0) + 1
-        if len(sizes) >= 2 and all(v == 2 for v in sizes.values()):
-            clusters = pairs
-    return clustered_mean(points, clusters)
+    sizes = Counter(pairs) if len(pairs) == n and None not in pairs else Counter()
+    complete = len(sizes) >= 2 and all(v == 2 for v in sizes.values())
+    return clustered_mean(points, pairs if complete else range(n))
 
 
 def ppg_text(points: Sequence[float], pairs: Sequence[int | None] = ()) -> str:

@@ -10,7 +10,13 @@ written network keeps its config, game count and play defaults; judge it with be
 
 --fits A:E,A:E,... (one round) samples and values the positions once, then fits a fresh copy of the network
 for each α:epochs pair, shuffled by --fit-seed, writing OUT with "-aA-eE" before its suffix (RESULTS, issue 18:
-`--positions 20000 --seed 5 --fits 0.003:3,0.01:3,0.01:10,0.05:5,0.2:5`).
+`--positions 20000 --seed 5 --fits 0.003:3,0.01:3,0.01:10,0.05:5,0.2:5`). --save-targets FILE.npz keeps the
+encoded positions and their targets; --load-targets FILE.npz ... fits those (several files are joined) instead
+of sampling, so two processes can value positions side by side and the fits be tried again.
+
+--candidates K --within D: each self-play turn gives its K best afterstates at 0-ply within D of the best (the
+chosen one first), not only the chosen one: the alternatives a 0-ply move choice weighs and TD(λ) never learns
+from. Each fit also prints the loss of held-out positions (--holdout, the last share of the positions).
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import random
 import time
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from games import Game
@@ -27,7 +34,7 @@ from games.spec import make_game
 from training import checkpoints
 from training.td import KIND, load_checkpoint, save_checkpoint
 from training.td.config import TDConfig
-from training.td.distill import distill, fit, lookahead_targets, sample_positions
+from training.td.distill import distill, encode_positions, fit, lookahead_targets, loss, sample_positions
 from training.td.network import TDNetwork
 from training.threads import single_threaded
 
@@ -46,7 +53,26 @@ def main() -> None:
     p.add_argument("--no-exact", action="store_true", help="no bear-off database values in the targets")
     p.add_argument("--fits", default=None, help="one round's positions fitted at each ALPHA:EPOCHS, e.g. 0.01:3,0.05:5")
     p.add_argument("--fit-seed", type=int, default=0, help="with --fits: the shuffle's seed")
+    p.add_argument(
+        "--candidates", type=int, default=1, help="afterstates kept per self-play turn (the best K at 0-ply)"
+    )
+    p.add_argument(
+        "--within", type=float, default=0.0, help="with --candidates: only those within this equity of the best"
+    )
+    p.add_argument(
+        "--save-targets", default=None, help="with --fits: write the encoded positions and targets here (.npz)"
+    )
+    p.add_argument(
+        "--load-targets", nargs="+", default=None, help="with --fits: fit these saved targets (.npz) instead"
+    )
+    p.add_argument(
+        "--holdout", type=float, default=0.05, help="with --fits: the share of positions kept out of the fit"
+    )
     args = p.parse_args()
+    if args.candidates < 1 or args.within < 0:
+        p.error(f"--candidates {args.candidates} --within {args.within}: give K >= 1 and D >= 0")
+    if not 0 <= args.holdout < 1:
+        p.error(f"--holdout {args.holdout}: give a share in [0, 1)")
     single_threaded()
     payload = checkpoints.load(args.init, kind=KIND)
     options = payload.get("game_options") or {}
@@ -59,16 +85,40 @@ def main() -> None:
         if fits is None:
             p.error(f"--fits {args.fits!r}: give ALPHA:EPOCHS pairs, comma-separated, e.g. 0.01:3,0.05:5")
         exact = not args.no_exact
-        found = sample_positions(game, net, head, args.positions, random.Random(args.seed), exact)
-        targets = lookahead_targets(net, head, found, exact)
-        print(f"{len(found)} positions sampled and valued in {time.perf_counter() - t0:.0f} s")
+        if args.load_targets:
+            try:
+                saved = [np.load(f) for f in args.load_targets]
+                x = np.concatenate([d["x"] for d in saved])
+                targets = np.concatenate([d["targets"] for d in saved])
+            except (OSError, KeyError, ValueError) as e:
+                p.error(f"--load-targets: {e}; give .npz files written by --save-targets")
+            if x.shape[1] != net.sizes[0] or targets.shape[1] != head.n:
+                p.error(
+                    f"--load-targets: inputs {x.shape[1]} / outputs {targets.shape[1]}, the network has {net.sizes[0]} / {head.n}"
+                )
+            print(f"{len(x)} positions loaded")
+        else:
+            found = sample_positions(
+                game, net, head, args.positions, random.Random(args.seed), exact, args.candidates, args.within
+            )  # fmt: skip
+            targets = lookahead_targets(net, head, found, exact)
+            x = encode_positions(net, found)
+            print(f"{len(found)} positions sampled and valued in {time.perf_counter() - t0:.0f} s")
+            if args.save_targets:
+                tmp = Path(args.save_targets).with_suffix(".tmp.npz")
+                np.savez(tmp, x=x, targets=targets)
+                tmp.replace(args.save_targets)
+        cut = len(x) - int(args.holdout * len(x))
         out = Path(args.out)
+        print(f"held-out loss of the network as it was: {loss(net, x[cut:], targets[cut:]):.4g}")
         for alpha, epochs in fits:
             net, head, cfg, payload = load_checkpoint(args.init, game)
-            loss = fit(net, found, targets, alpha, epochs, random.Random(args.fit_seed))
+            last = fit(net, x[:cut], targets[:cut], alpha, epochs, random.Random(args.fit_seed))
             dest = out.with_name(f"{out.stem}-a{alpha:g}-e{epochs}{out.suffix}")
             write(dest, net, game, cfg, payload)
-            print(f"alpha {alpha:g}, {epochs} epochs: loss {loss:.3g} -> {dest}")
+            print(
+                f"alpha {alpha:g}, {epochs} epochs: loss {last:.4g}, held out {loss(net, x[cut:], targets[cut:]):.4g} -> {dest}"
+            )
         return
     bar = tqdm(total=args.rounds, unit="round")
 
@@ -78,7 +128,10 @@ def main() -> None:
             f"round {row['round']}: {row['positions']} positions, loss {row['loss']:.3g}, {time.perf_counter() - t0:.0f} s"
         )
 
-    distill(game, net, head, args.positions, args.rounds, args.epochs, args.alpha, args.seed, not args.no_exact, report)
+    distill(
+        game, net, head, args.positions, args.rounds, args.epochs, args.alpha, args.seed, not args.no_exact, report,
+        args.candidates, args.within,
+    )  # fmt: skip
     bar.close()
     print(f"wrote {write(Path(args.out), net, game, cfg, payload)}")
 

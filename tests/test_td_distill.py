@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import games
+from games.base import sample_outcome
 from training.td import BUILTIN, load_checkpoint
-from training.td.distill import distill, fit, lookahead_targets, sample_positions
-from training.td.lookahead import forward, lookahead_equity, outputs
+from training.td.distill import distill, encode_positions, fit, lookahead_targets, sample_positions
+from training.td.lookahead import afterstates, evaluate_afterstates, forward, lookahead_equity, outputs
 
 HAND = games.make("backgammon", features="hand")
 
@@ -49,7 +50,7 @@ def test_fit_moves_the_outputs_towards_the_targets_and_distill_is_reproducible()
         return float(np.mean((np.array(rows) - targets) ** 2))
 
     before = error()
-    fit(net, positions, targets, alpha=0.05, epochs=20, rng=random.Random(0))
+    fit(net, encode_positions(net, positions), targets, alpha=0.05, epochs=20, rng=random.Random(0))
     assert error() < 0.75 * before
     a, b = (load_checkpoint(BUILTIN, HAND)[:2] for _ in range(2))
     for net_, head_ in (a, b):
@@ -57,3 +58,24 @@ def test_fit_moves_the_outputs_towards_the_targets_and_distill_is_reproducible()
     assert np.array_equal(a[0].flat, b[0].flat) and not np.array_equal(
         a[0].flat, load_checkpoint(BUILTIN, HAND)[0].flat
     )
+
+
+def test_candidates_are_the_opening_turns_best_afterstates_at_0_ply_the_chosen_first():
+    net, head = load_checkpoint(BUILTIN, HAND)[:2]
+    rng = random.Random(9)
+    state = HAND.initial_state()
+    while state.is_chance():  # the opening roll, drawn as sample_positions draws it
+        state = state.apply(sample_outcome(state, rng))
+    ts = afterstates(state)
+    eq, _ = evaluate_afterstates(net, head, ts, state.current_player)
+    best = sorted(range(len(ts)), key=lambda i: -eq[i])[:3]
+    got = sample_positions(HAND, net, head, 3, random.Random(9), exact=True, candidates=3, within=1.0)
+    assert [a.position_id() for a, _ in got] == [ts[i].afterstate.position_id() for i in best]
+    assert {m for _, m in got} == {state.current_player}
+
+
+def test_candidates_within_zero_equity_keep_only_the_chosen_afterstates():
+    net, head = load_checkpoint(BUILTIN, HAND)[:2]
+    alone = sample_positions(HAND, net, head, 30, random.Random(2), exact=True)
+    within_zero = sample_positions(HAND, net, head, 30, random.Random(2), exact=True, candidates=4, within=0.0)
+    assert [(a.position_id(), m) for a, m in within_zero] == [(a.position_id(), m) for a, m in alone]

@@ -1,7 +1,8 @@
 """Lookahead targets: fit a td network's 0-ply outputs to its own 1-ply values (its search distilled into it).
 
 One round: play greedy self-play games with the network and keep the afterstates it learns from (not
-finished, no exact value); value each by 1-ply lookahead — over the opponent's rolls, the outputs of the
+finished, no exact value) — with `candidates` > 1 also the turn's other best plays at 0-ply (up to that many
+within `within` of the best), the alternatives a move choice weighs but TD(λ) never learns from; value each by 1-ply lookahead — over the opponent's rolls, the outputs of the
 opponent's best 0-ply reply (exact at finished games and, with `exact`, where the game knows the value),
 probability-weighted, every output its own target; then fit the network to them by minibatch SGD on the
 squared error (the TD update's loss, with the expected next value in place of the sampled one). The 1-ply
@@ -33,9 +34,20 @@ from training.td.network import TDNetwork
 
 
 def sample_positions(
-    game: Game, net: TDNetwork, head: Head, n: int, rng: random.Random, exact: bool
+    game: Game,
+    net: TDNetwork,
+    head: Head,
+    n: int,
+    rng: random.Random,
+    exact: bool,
+    candidates: int = 1,
+    within: float = 0.0,
 ) -> list[tuple[State, int]]:
-    """`n` (afterstate, mover) pairs from greedy 0-ply self-play games: the positions TD(λ) learns from."""
+    """`n` (afterstate, mover) pairs from greedy 0-ply self-play games: the positions TD(λ) learns from.
+
+    With `candidates` > 1, each turn also gives its next best afterstates at 0-ply, up to `candidates` in all
+    within `within` equity of the best (finished or exactly known ones left out); the game goes on with the best.
+    """
     found: list[tuple[State, int]] = []
     while len(found) < n:
         state = game.initial_state()
@@ -46,10 +58,19 @@ def sample_positions(
             mover = state.current_player
             ts = afterstates(state)
             eq, _ = evaluate_afterstates(net, head, ts, mover)
-            state = ts[best_index(eq, rng)].afterstate
+            chosen = best_index(eq, rng)
+            state = ts[chosen].afterstate
+            if candidates > 1:
+                order = [chosen] + [i for i in np.argsort(-eq, kind="stable").tolist() if i != chosen]
+                for i in order[:candidates]:
+                    after = ts[i].afterstate
+                    known = after.is_terminal() or (exact and game.exact_value(after, mover) is not None)
+                    if eq[i] >= eq[chosen] - within and not known and len(found) < n:
+                        found.append((after, mover))
             if state.is_terminal() or (exact and game.exact_value(state, mover) is not None):
                 break  # the rest of the game is known: TD stops here too
-            found.append((state, mover))
+            if candidates <= 1:
+                found.append((state, mover))
     return found
 
 
@@ -97,23 +118,29 @@ def lookahead_targets(
     return out
 
 
+def encode_positions(net: TDNetwork, positions: Sequence[tuple[State, int]]) -> np.ndarray:
+    """The network inputs [N, D] float32 of (afterstate, mover) pairs, each from its mover's view."""
+    x = np.zeros((len(positions), net.sizes[0]), dtype=np.float32)
+    for mover in {m for _, m in positions}:
+        rows = [i for i, (_, m) in enumerate(positions) if m == mover]
+        x[rows] = encode([positions[i][0] for i in rows], mover, net.encoder)[:, : net.sizes[0]]
+    return x
+
+
 def fit(
     net: TDNetwork,
-    positions: Sequence[tuple[State, int]],
+    x: np.ndarray,
     targets: np.ndarray,
     alpha: float,
     epochs: int,
     rng: random.Random,
     batch: int = 32,
 ) -> float:
-    """Minibatch SGD on ½ Σ (output − target)² summed over a batch (α per position, as a TD step); returns the last epoch's mean loss."""
-    x = np.zeros((len(positions), net.sizes[0]), dtype=np.float32)  # [N, D]: each position from its mover's view
-    for mover in {m for _, m in positions}:
-        rows = [i for i, (_, m) in enumerate(positions) if m == mover]
-        x[rows] = encode([positions[i][0] for i in rows], mover, net.encoder)[:, : net.sizes[0]]
+    """Minibatch SGD of inputs x [N, D] (`encode_positions`) on ½ Σ (output − target)² summed over a batch (α per
+    position, as a TD step); returns the last epoch's mean loss."""
     X, T = torch.from_numpy(x), torch.from_numpy(np.ascontiguousarray(targets, dtype=np.float32))
     opt = torch.optim.SGD(net.parameters(), lr=alpha)
-    order = list(range(len(positions)))
+    order = list(range(len(x)))
     loss_sum = 0.0
     for _ in range(epochs):
         rng.shuffle(order)
@@ -128,6 +155,13 @@ def fit(
     return loss_sum / max(1, len(order))
 
 
+def loss(net: TDNetwork, x: np.ndarray, targets: np.ndarray) -> float:
+    """The mean of ½ Σ (output − target)² per position, as `fit` reports it."""
+    with torch.no_grad():
+        out = net(torch.from_numpy(x)).numpy()
+    return float(0.5 * ((out - targets) ** 2).sum() / max(1, len(x)))
+
+
 def distill(
     game: Game,
     net: TDNetwork,
@@ -139,15 +173,17 @@ def distill(
     seed: int,
     exact: bool,
     report: Callable[[dict], None] | None = None,
+    candidates: int = 1,
+    within: float = 0.0,
 ) -> TDNetwork:
     """`rounds` rounds of fresh positions, their 1-ply targets and a fit; the network is changed in place."""
     if net.race is not None:
         raise ValueError("distill fits one network; this one has a race network")
     rng = random.Random(seed)
     for r in range(rounds):
-        found = sample_positions(game, net, head, positions, rng, exact)
+        found = sample_positions(game, net, head, positions, rng, exact, candidates, within)
         targets = lookahead_targets(net, head, found, exact)
-        loss = fit(net, found, targets, alpha, epochs, rng)
+        last = fit(net, encode_positions(net, found), targets, alpha, epochs, rng)
         if report:
-            report({"round": r + 1, "positions": len(found), "loss": loss})
+            report({"round": r + 1, "positions": len(found), "loss": last})
     return net

@@ -34,7 +34,8 @@ from games.spec import make_game
 from training import checkpoints
 from training.td import KIND, load_checkpoint, save_checkpoint
 from training.td.config import TDConfig
-from training.td.distill import distill, encode_positions, fit, lookahead_targets, loss, sample_positions
+from training.td.distill import centred_targets, distill, encode_positions, fit, lookahead_targets, loss, sample_turns
+from training.td.lookahead import outputs
 from training.td.network import TDNetwork
 from training.threads import single_threaded
 
@@ -68,6 +69,7 @@ def main() -> None:
     p.add_argument(
         "--holdout", type=float, default=0.05, help="with --fits: the share of positions kept out of the fit"
     )
+    p.add_argument("--centred", action="store_true", help="with --fits: fit only the differences within each turn")
     args = p.parse_args()
     if args.candidates < 1 or args.within < 0:
         p.error(f"--candidates {args.candidates} --within {args.within}: give K >= 1 and D >= 0")
@@ -90,6 +92,8 @@ def main() -> None:
                 saved = [np.load(f) for f in args.load_targets]
                 x = np.concatenate([d["x"] for d in saved])
                 targets = np.concatenate([d["targets"] for d in saved])
+                offsets = np.cumsum([0] + [int(d["turn"].max()) + 1 for d in saved[:-1]])
+                turn = np.concatenate([d["turn"] + o for d, o in zip(saved, offsets, strict=True)])
             except (OSError, KeyError, ValueError) as e:
                 p.error(f"--load-targets: {e}; give .npz files written by --save-targets")
             if x.shape[1] != net.sizes[0] or targets.shape[1] != head.n:
@@ -98,17 +102,24 @@ def main() -> None:
                 )
             print(f"{len(x)} positions loaded")
         else:
-            found = sample_positions(
+            turns = sample_turns(
                 game, net, head, args.positions, random.Random(args.seed), exact, args.candidates, args.within
             )  # fmt: skip
+            found = [q for t in turns for q in t]
+            turn = np.repeat(np.arange(len(turns)), [len(t) for t in turns])
             targets = lookahead_targets(net, head, found, exact)
             x = encode_positions(net, found)
-            print(f"{len(found)} positions sampled and valued in {time.perf_counter() - t0:.0f} s")
+            print(
+                f"{len(found)} positions of {len(turns)} turns sampled and valued in {time.perf_counter() - t0:.0f} s"
+            )
             if args.save_targets:
                 tmp = Path(args.save_targets).with_suffix(".tmp.npz")
-                np.savez(tmp, x=x, targets=targets)
+                np.savez(tmp, x=x, targets=targets, turn=turn)
                 tmp.replace(args.save_targets)
+        if args.centred:
+            targets = centred_targets(outputs(net.forward_np(x)), targets, turn)
         cut = len(x) - int(args.holdout * len(x))
+        cut = int(np.searchsorted(turn, turn[cut])) if cut < len(x) else cut  # at a turn's start
         out = Path(args.out)
         print(f"held-out loss of the network as it was: {loss(net, x[cut:], targets[cut:]):.4g}")
         for alpha, epochs in fits:

@@ -10,8 +10,23 @@ import pytest
 import games
 from games.base import sample_outcome
 from training.td import BUILTIN, load_checkpoint
-from training.td.distill import distill, encode_positions, fit, lookahead_targets, sample_positions
-from training.td.lookahead import afterstates, evaluate_afterstates, forward, lookahead_equity, outputs
+from training.td.distill import (
+    centred_targets,
+    distill,
+    encode_positions,
+    fit,
+    lookahead_targets,
+    sample_positions,
+    sample_turns,
+)
+from training.td.lookahead import (
+    afterstates,
+    evaluate_afterstates,
+    evaluate_states,
+    forward,
+    lookahead_equity,
+    outputs,
+)
 
 HAND = games.make("backgammon", features="hand")
 
@@ -79,3 +94,25 @@ def test_candidates_within_zero_equity_keep_only_the_chosen_afterstates():
     alone = sample_positions(HAND, net, head, 30, random.Random(2), exact=True)
     within_zero = sample_positions(HAND, net, head, 30, random.Random(2), exact=True, candidates=4, within=0.0)
     assert [(a.position_id(), m) for a, m in within_zero] == [(a.position_id(), m) for a, m in alone]
+
+
+def test_centred_targets_keep_each_turns_differences_at_the_networks_own_mean():
+    current = np.array([[0.5, 0.1], [0.3, 0.1], [0.9, 0.0], [0.2, 0.4]])
+    targets = np.array([[0.6, 0.3], [0.2, 0.1], [0.7, 0.2], [0.1, 0.0]])
+    turn = np.array([0, 0, 1, 2])
+    # turn 0: the network's means (0.4, 0.1), the targets' (0.4, 0.2) -> shift (0, -0.1); a lone row takes the network's value
+    np.testing.assert_allclose(
+        centred_targets(current, targets, turn), [[0.6, 0.2], [0.2, 0.0], [0.9, 0.0], [0.2, 0.4]], atol=1e-6
+    )
+
+
+def test_sample_turns_group_a_turns_candidates_and_count_n_positions_in_all():
+    net, head = load_checkpoint(BUILTIN, HAND)[:2]
+    turns = sample_turns(HAND, net, head, 50, random.Random(5), exact=True, candidates=3, within=0.2)
+    assert sum(len(t) for t in turns) == 50 and max(len(t) for t in turns) == 3
+    for t in turns:
+        assert len({m for _, m in t}) == 1 and len({a.position_id() for a, _ in t}) == len(t)
+        eq = [float(evaluate_states(net, head, [a], m)[0][0]) for a, m in t]
+        assert all(eq[0] - 0.2 - 1e-6 <= e <= eq[0] + 1e-6 for e in eq)  # the chosen first, the rest within 0.2
+    flat = sample_positions(HAND, net, head, 50, random.Random(5), exact=True, candidates=3, within=0.2)
+    assert [(a.position_id(), m) for a, m in flat] == [(a.position_id(), m) for t in turns for a, m in t]

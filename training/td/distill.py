@@ -33,6 +33,51 @@ from training.td.lookahead import (
 from training.td.network import TDNetwork
 
 
+def sample_turns(
+    game: Game,
+    net: TDNetwork,
+    head: Head,
+    n: int,
+    rng: random.Random,
+    exact: bool,
+    candidates: int = 1,
+    within: float = 0.0,
+) -> list[list[tuple[State, int]]]:
+    """(afterstate, mover) pairs from greedy 0-ply self-play games, `n` in all, grouped by the turn that made them.
+
+    A turn gives the afterstate it chose — the positions TD(λ) learns from — and, with `candidates` > 1, its
+    next best afterstates at 0-ply, up to `candidates` in all within `within` equity of the best (the chosen one
+    first); finished or exactly known afterstates are left out. The game goes on with the best.
+    """
+    turns: list[list[tuple[State, int]]] = []
+    total = 0
+    while total < n:
+        state = game.initial_state()
+        while not state.is_terminal() and total < n:
+            if state.is_chance():
+                state = state.apply(sample_outcome(state, rng))
+                continue
+            mover = state.current_player
+            ts = afterstates(state)
+            eq, _ = evaluate_afterstates(net, head, ts, mover)
+            chosen = best_index(eq, rng)
+            order = [chosen] + [i for i in np.argsort(-eq, kind="stable").tolist() if i != chosen][: candidates - 1]
+            turn = []
+            for i in order:
+                after = ts[i].afterstate
+                known = after.is_terminal() or (exact and game.exact_value(after, mover) is not None)
+                if eq[i] >= eq[chosen] - within and not known:
+                    turn.append((after, mover))
+            turn = turn[: n - total]
+            if turn:
+                turns.append(turn)
+                total += len(turn)
+            state = ts[chosen].afterstate
+            if state.is_terminal() or (exact and game.exact_value(state, mover) is not None):
+                break  # the rest of the game is known: TD stops here too
+    return turns
+
+
 def sample_positions(
     game: Game,
     net: TDNetwork,
@@ -43,35 +88,20 @@ def sample_positions(
     candidates: int = 1,
     within: float = 0.0,
 ) -> list[tuple[State, int]]:
-    """`n` (afterstate, mover) pairs from greedy 0-ply self-play games: the positions TD(λ) learns from.
+    """`sample_turns`' `n` (afterstate, mover) pairs, one list."""
+    return [p for turn in sample_turns(game, net, head, n, rng, exact, candidates, within) for p in turn]
 
-    With `candidates` > 1, each turn also gives its next best afterstates at 0-ply, up to `candidates` in all
-    within `within` equity of the best (finished or exactly known ones left out); the game goes on with the best.
+
+def centred_targets(current: np.ndarray, targets: np.ndarray, turn: np.ndarray) -> np.ndarray:
+    """Targets [N, n] moved so that each turn's mean is the network's `current` mean [N, n] over that turn.
+
+    Only the differences between a turn's afterstates decide its move; fitted to these, the network learns
+    its targets' differences within each turn (`turn` [N]: the turn index of each row) and keeps its level.
     """
-    found: list[tuple[State, int]] = []
-    while len(found) < n:
-        state = game.initial_state()
-        while not state.is_terminal() and len(found) < n:
-            if state.is_chance():
-                state = state.apply(sample_outcome(state, rng))
-                continue
-            mover = state.current_player
-            ts = afterstates(state)
-            eq, _ = evaluate_afterstates(net, head, ts, mover)
-            chosen = best_index(eq, rng)
-            state = ts[chosen].afterstate
-            if candidates > 1:
-                order = [chosen] + [i for i in np.argsort(-eq, kind="stable").tolist() if i != chosen]
-                for i in order[:candidates]:
-                    after = ts[i].afterstate
-                    known = after.is_terminal() or (exact and game.exact_value(after, mover) is not None)
-                    if eq[i] >= eq[chosen] - within and not known and len(found) < n:
-                        found.append((after, mover))
-            if state.is_terminal() or (exact and game.exact_value(state, mover) is not None):
-                break  # the rest of the game is known: TD stops here too
-            if candidates <= 1:
-                found.append((state, mover))
-    return found
+    counts = np.bincount(turn)[:, None]  # [T, 1]
+    shift = np.zeros((len(counts), targets.shape[1]))
+    np.add.at(shift, turn, current - targets)
+    return (targets + (shift / np.maximum(counts, 1))[turn]).astype(np.float32)
 
 
 def _reply_outputs(head: Head, reply: State, opponent: int, row: np.ndarray, exact: bool) -> np.ndarray:

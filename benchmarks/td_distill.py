@@ -34,7 +34,16 @@ from games.spec import make_game
 from training import checkpoints
 from training.td import KIND, load_checkpoint, save_checkpoint
 from training.td.config import TDConfig
-from training.td.distill import centred_targets, distill, encode_positions, fit, lookahead_targets, loss, sample_turns
+from training.td.distill import (
+    OPTIMIZERS,
+    centred_targets,
+    distill,
+    encode_positions,
+    fit,
+    lookahead_targets,
+    loss,
+    sample_turns,
+)
 from training.td.lookahead import outputs
 from training.td.network import TDNetwork
 from training.threads import single_threaded
@@ -69,10 +78,16 @@ def main() -> None:
     p.add_argument(
         "--holdout", type=float, default=0.05, help="with --fits: the share of positions kept out of the fit"
     )
-    p.add_argument("--centred", action="store_true", help="with --fits: fit only the differences within each turn")
+    p.add_argument("--centred", action="store_true", help="fit only the differences within each turn")
+    p.add_argument(
+        "--optimizer", choices=sorted(OPTIMIZERS), default="sgd", help="sgd: α per position; adam: its step size"
+    )
+    p.add_argument("--batch", type=int, default=32, help="positions per minibatch")
     args = p.parse_args()
     if args.candidates < 1 or args.within < 0:
         p.error(f"--candidates {args.candidates} --within {args.within}: give K >= 1 and D >= 0")
+    if args.batch < 1:
+        p.error(f"--batch {args.batch}: give a positive count")
     if not 0 <= args.holdout < 1:
         p.error(f"--holdout {args.holdout}: give a share in [0, 1)")
     single_threaded()
@@ -124,7 +139,9 @@ def main() -> None:
         print(f"held-out loss of the network as it was: {loss(net, x[cut:], targets[cut:]):.4g}")
         for alpha, epochs in fits:
             net, head, cfg, payload = load_checkpoint(args.init, game)
-            last = fit(net, x[:cut], targets[:cut], alpha, epochs, random.Random(args.fit_seed))
+            last = fit(
+                net, x[:cut], targets[:cut], alpha, epochs, random.Random(args.fit_seed), args.batch, args.optimizer
+            )
             dest = out.with_name(f"{out.stem}-a{alpha:g}-e{epochs}{out.suffix}")
             write(dest, net, game, cfg, payload)
             print(
@@ -141,7 +158,7 @@ def main() -> None:
 
     distill(
         game, net, head, args.positions, args.rounds, args.epochs, args.alpha, args.seed, not args.no_exact, report,
-        args.candidates, args.within,
+        args.candidates, args.within, args.centred, args.optimizer, args.batch,
     )  # fmt: skip
     bar.close()
     print(f"wrote {write(Path(args.out), net, game, cfg, payload)}")

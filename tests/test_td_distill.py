@@ -55,7 +55,8 @@ def test_lookahead_targets_give_the_1_ply_equity_of_the_search_on_self_play_posi
     assert targets.min() >= -1e-6 and targets.max() <= 1 + 1e-6
 
 
-def test_fit_moves_the_outputs_towards_the_targets_and_distill_is_reproducible():
+@pytest.mark.parametrize("optimizer, alpha", [("sgd", 0.05), ("adam", 0.003)])
+def test_fit_moves_the_outputs_towards_the_targets_and_distill_is_reproducible(optimizer: str, alpha: float):
     net, head = load_checkpoint(BUILTIN, HAND)[:2]
     positions = sample_positions(HAND, net, head, 40, random.Random(4), exact=True)
     targets = lookahead_targets(net, head, positions, exact=True)
@@ -65,11 +66,33 @@ def test_fit_moves_the_outputs_towards_the_targets_and_distill_is_reproducible()
         return float(np.mean((np.array(rows) - targets) ** 2))
 
     before = error()
-    fit(net, encode_positions(net, positions), targets, alpha=0.05, epochs=20, rng=random.Random(0))
+    fit(
+        net,
+        encode_positions(net, positions),
+        targets,
+        alpha=alpha,
+        epochs=20,
+        rng=random.Random(0),
+        optimizer=optimizer,
+    )
     assert error() < 0.75 * before
     a, b = (load_checkpoint(BUILTIN, HAND)[:2] for _ in range(2))
     for net_, head_ in (a, b):
-        distill(HAND, net_, head_, positions=16, rounds=2, epochs=1, alpha=0.01, seed=7, exact=True)
+        distill(
+            HAND,
+            net_,
+            head_,
+            16,
+            rounds=2,
+            epochs=1,
+            alpha=alpha / 5,
+            seed=7,
+            exact=True,
+            candidates=2,
+            within=0.1,
+            centred=True,
+            optimizer=optimizer,
+        )
     assert np.array_equal(a[0].flat, b[0].flat) and not np.array_equal(
         a[0].flat, load_checkpoint(BUILTIN, HAND)[0].flat
     )

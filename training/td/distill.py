@@ -28,6 +28,7 @@ from training.td.lookahead import (
     evaluate_afterstates,
     evaluate_states,
     game_over_payoff,
+    outputs,
     past_cube,
 )  # fmt: skip
 from training.td.network import TDNetwork
@@ -157,6 +158,9 @@ def encode_positions(net: TDNetwork, positions: Sequence[tuple[State, int]]) -> 
     return x
 
 
+OPTIMIZERS = {"sgd": torch.optim.SGD, "adam": torch.optim.Adam}
+
+
 def fit(
     net: TDNetwork,
     x: np.ndarray,
@@ -165,11 +169,14 @@ def fit(
     epochs: int,
     rng: random.Random,
     batch: int = 32,
+    optimizer: str = "sgd",
 ) -> float:
-    """Minibatch SGD of inputs x [N, D] (`encode_positions`) on ½ Σ (output − target)² summed over a batch (α per
-    position, as a TD step); returns the last epoch's mean loss."""
+    """Minibatches of inputs x [N, D] (`encode_positions`) on ½ Σ (output − target)² summed over a batch; returns
+    the last epoch's mean loss. `optimizer` "sgd": α per position, as a TD step; "adam": Adam's step size α."""
+    if optimizer not in OPTIMIZERS:
+        raise ValueError(f"optimizer {optimizer!r}: give one of {', '.join(OPTIMIZERS)}")
     X, T = torch.from_numpy(x), torch.from_numpy(np.ascontiguousarray(targets, dtype=np.float32))
-    opt = torch.optim.SGD(net.parameters(), lr=alpha)
+    opt = OPTIMIZERS[optimizer](net.parameters(), lr=alpha)
     order = list(range(len(x)))
     loss_sum = 0.0
     for _ in range(epochs):
@@ -205,15 +212,24 @@ def distill(
     report: Callable[[dict], None] | None = None,
     candidates: int = 1,
     within: float = 0.0,
+    centred: bool = False,
+    optimizer: str = "sgd",
+    batch: int = 32,
 ) -> TDNetwork:
-    """`rounds` rounds of fresh positions, their 1-ply targets and a fit; the network is changed in place."""
+    """`rounds` rounds of fresh positions, their 1-ply targets (`centred`: `centred_targets`) and a fit; the
+    network is changed in place."""
     if net.race is not None:
         raise ValueError("distill fits one network; this one has a race network")
     rng = random.Random(seed)
     for r in range(rounds):
-        found = sample_positions(game, net, head, positions, rng, exact, candidates, within)
+        turns = sample_turns(game, net, head, positions, rng, exact, candidates, within)
+        found = [q for t in turns for q in t]
         targets = lookahead_targets(net, head, found, exact)
-        last = fit(net, encode_positions(net, found), targets, alpha, epochs, rng)
+        x = encode_positions(net, found)
+        if centred:
+            turn = np.repeat(np.arange(len(turns)), [len(t) for t in turns])
+            targets = centred_targets(outputs(net.forward_np(x)), targets, turn)
+        last = fit(net, x, targets, alpha, epochs, rng, batch, optimizer)
         if report:
             report({"round": r + 1, "positions": len(found), "loss": last})
     return net

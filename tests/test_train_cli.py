@@ -170,13 +170,14 @@ def test_td_init_forks_a_new_run_from_a_network_with_its_config_and_game_count(t
     assert "--export-from and --play-defaults need --export PT" in capsys.readouterr().err
 
 
-def test_td_init_onto_an_extended_observation_keeps_the_shipped_networks_values(tmp_path, capsys):
+def test_td_init_onto_an_extended_observation_keeps_a_hand_networks_values(tmp_path, capsys):
     from training.td import load_checkpoint
-    from training.td.checkpoint import BUILTIN
+
+    hand_net = Path(__file__).resolve().parents[1] / "models" / "td-hand-325k.pt"  # shipped until 2026-12-24
     from training.td.lookahead import evaluate_states
 
     out = tmp_path / "ext"
-    argv = ["train", "td", "--game", "backgammon,features=extended", "--out", str(out), "--init", str(BUILTIN),
+    argv = ["train", "td", "--game", "backgammon,features=extended", "--out", str(out), "--init", str(hand_net),
             "--games", "325001", "--eval-games", "2", "--set", 'eval_opponents=["random"]', "--no-progress"]  # fmt: skip
     assert main(argv) == 0
     opening = out / "checkpoints" / "iter-00325000.pt"  # the forked network, before any training
@@ -185,7 +186,7 @@ def test_td_init_onto_an_extended_observation_keeps_the_shipped_networks_values(
     assert net.sizes[0] == 204 + 41
     start = ext.initial_state().apply(ext.roll_outcome(3, 1, opening=True))
     states = [start.apply(a) for a in start.legal_actions()]
-    shipped = evaluate_states(*load_checkpoint(BUILTIN, hand)[:2], states, 0)[0]
+    shipped = evaluate_states(*load_checkpoint(hand_net, hand)[:2], states, 0)[0]
     assert np.allclose(evaluate_states(net, head, states, 0)[0], shipped, atol=1e-5)
     capsys.readouterr()
     argv[3] = "backgammon"  # fewer inputs than the network reads: refused in one line
@@ -196,16 +197,17 @@ def test_td_init_onto_an_extended_observation_keeps_the_shipped_networks_values(
 
 def test_td_ensemble_of_a_hand_and_an_extended_network_averages_their_logits(tmp_path, capsys):
     from training.td import load_checkpoint
-    from training.td.checkpoint import BUILTIN
     from training.td.lookahead import forward, outputs
+
+    hand_net = Path(__file__).resolve().parents[1] / "models" / "td-hand-325k.pt"  # shipped until 2026-12-24
 
     ext = games.make("backgammon", features="extended")
     fork = tmp_path / "ext"
-    assert main(["train", "td", "--game", "backgammon,features=extended", "--out", str(fork), "--init", str(BUILTIN),
+    assert main(["train", "td", "--game", "backgammon,features=extended", "--out", str(fork), "--init", str(hand_net),
                  "--games", "325010", "--eval-games", "2", "--set", 'eval_opponents=["random"]', "--no-progress"]) == 0  # fmt: skip
     trained = fork / "checkpoints" / "iter-00325010.pt"  # ten games on: its new inputs have weights of their own
     dest = tmp_path / "ens.pt"
-    argv = ["train", "td", "--ensemble", str(BUILTIN), str(trained), "--ensemble-weights", "0.25,0.75", "--export", str(dest),
+    argv = ["train", "td", "--ensemble", str(hand_net), str(trained), "--ensemble-weights", "0.25,0.75", "--export", str(dest),
             "--play-defaults", "ply=2,exact=true"]  # fmt: skip
     assert main(argv) == 0
     net, head, cfg, payload = load_checkpoint(dest, ext)
@@ -213,12 +215,12 @@ def test_td_ensemble_of_a_hand_and_an_extended_network_averages_their_logits(tmp
     start = ext.initial_state().apply(ext.roll_outcome(6, 5, opening=True))
     states = [start.apply(a) for a in start.legal_actions()]
     logit = lambda p: np.log(p / (1 - p))  # noqa: E731
-    members = [outputs(forward(load_checkpoint(path, ext)[0], states, 0)) for path in (BUILTIN, trained)]
+    members = [outputs(forward(load_checkpoint(path, ext)[0], states, 0)) for path in (hand_net, trained)]
     want = 1 / (1 + np.exp(-(0.25 * logit(members[0]) + 0.75 * logit(members[1]))))
     assert np.allclose(outputs(forward(net, states, 0)), want, atol=1e-5)
     capsys.readouterr()
-    assert main(["train", "td", "--ensemble", str(BUILTIN), "--export", str(tmp_path / "one.pt")]) == 2
-    assert main(["train", "td", "--ensemble", str(BUILTIN), str(trained)]) == 2  # no --export
+    assert main(["train", "td", "--ensemble", str(hand_net), "--export", str(tmp_path / "one.pt")]) == 2
+    assert main(["train", "td", "--ensemble", str(hand_net), str(trained)]) == 2  # no --export
     err = capsys.readouterr().err.splitlines()
     assert err == [
         "selfplay train: error: an ensemble needs at least two td networks, got 1",

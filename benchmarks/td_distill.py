@@ -17,6 +17,10 @@ of sampling, so two processes can value positions side by side and the fits be t
 --candidates K --within D: each self-play turn gives its K best afterstates at 0-ply within D of the best (the
 chosen one first), not only the chosen one: the alternatives a 0-ply move choice weighs and TD(λ) never learns
 from. Each fit also prints the loss of held-out positions (--holdout, the last share of the positions).
+--centred fits each turn's targets moved to the network's own mean over that turn (`centred_targets`): only
+the differences between a turn's candidates, which decide its move, not the level of the position; such fits
+need --optimizer adam. The shipped network was made so (models/README.md):
+`--candidates 4 --within 0.1 --centred --optimizer adam --batch 256 --fits 0.001:200` on 120,000 positions.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from __future__ import annotations
 import argparse
 import random
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +46,7 @@ from training.td.distill import (
     encode_positions,
     fit,
     lookahead_targets,
-    loss,
+    mean_loss,
     sample_turns,
 )
 from training.td.lookahead import outputs
@@ -103,14 +108,17 @@ def main() -> None:
             p.error(f"--fits {args.fits!r}: give ALPHA:EPOCHS pairs, comma-separated, e.g. 0.01:3,0.05:5")
         exact = not args.no_exact
         if args.load_targets:
-            try:
-                saved = [np.load(f) for f in args.load_targets]
-                x = np.concatenate([d["x"] for d in saved])
-                targets = np.concatenate([d["targets"] for d in saved])
-                offsets = np.cumsum([0] + [int(d["turn"].max()) + 1 for d in saved[:-1]])
-                turn = np.concatenate([d["turn"] + o for d, o in zip(saved, offsets, strict=True)])
-            except (OSError, KeyError, ValueError) as e:
-                p.error(f"--load-targets: {e}; give .npz files written by --save-targets")
+            saved = []
+            for f in args.load_targets:
+                try:
+                    with np.load(f) as d:
+                        saved.append({k: d[k] for k in ("x", "targets", "turn")})
+                except (OSError, KeyError, ValueError, zipfile.BadZipFile) as e:
+                    p.error(f"--load-targets {f}: not a file written by --save-targets ({e})")
+            x = np.concatenate([d["x"] for d in saved])
+            targets = np.concatenate([d["targets"] for d in saved])
+            offsets = np.cumsum([0] + [int(d["turn"].max()) + 1 for d in saved[:-1]])
+            turn = np.concatenate([d["turn"] + o for d, o in zip(saved, offsets, strict=True)])
             if x.shape[1] != net.sizes[0] or targets.shape[1] != head.n:
                 p.error(
                     f"--load-targets: inputs {x.shape[1]} / outputs {targets.shape[1]}, the network has {net.sizes[0]} / {head.n}"
@@ -136,7 +144,7 @@ def main() -> None:
         cut = len(x) - int(args.holdout * len(x))
         cut = int(np.searchsorted(turn, turn[cut])) if cut < len(x) else cut  # at a turn's start
         out = Path(args.out)
-        print(f"held-out loss of the network as it was: {loss(net, x[cut:], targets[cut:]):.4g}")
+        print(f"held-out loss of the network as it was: {mean_loss(net, x[cut:], targets[cut:]):.4g}")
         for alpha, epochs in fits:
             net, head, cfg, payload = load_checkpoint(args.init, game)
             last = fit(
@@ -145,7 +153,7 @@ def main() -> None:
             dest = out.with_name(f"{out.stem}-a{alpha:g}-e{epochs}{out.suffix}")
             write(dest, net, game, cfg, payload)
             print(
-                f"alpha {alpha:g}, {epochs} epochs: loss {last:.4g}, held out {loss(net, x[cut:], targets[cut:]):.4g} -> {dest}"
+                f"alpha {alpha:g}, {epochs} epochs: loss {last:.4g}, held out {mean_loss(net, x[cut:], targets[cut:]):.4g} -> {dest}"
             )
         return
     bar = tqdm(total=args.rounds, unit="round")

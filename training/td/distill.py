@@ -1,13 +1,16 @@
 """Lookahead targets: fit a td network's 0-ply outputs to its own 1-ply values (its search distilled into it).
 
 One round: play greedy self-play games with the network and keep the afterstates it learns from (not
-finished, no exact value) — with `candidates` > 1 also the turn's other best plays at 0-ply (up to that many
-within `within` of the best), the alternatives a move choice weighs but TD(λ) never learns from; value each by 1-ply lookahead — over the opponent's rolls, the outputs of the
-opponent's best 0-ply reply (exact at finished games and, with `exact`, where the game knows the value),
-probability-weighted, every output its own target; then fit the network to them by minibatch SGD on the
-squared error (the TD update's loss, with the expected next value in place of the sampled one). The 1-ply
-value has no dice noise in it and sees one roll further, so the fit moves the 0-ply network towards its 1-ply
-player; later rounds value fresh positions with the fitted network (fitted value iteration).
+finished, no exact value) — with `candidates` > 1 also each turn's next best plays at 0-ply (up to that many
+within `within` of the best), the alternatives a move choice weighs and TD(λ) never learns from; value each by
+1-ply lookahead — over the opponent's rolls, the outputs of the opponent's best 0-ply reply (exact at finished
+games and, with `exact`, where the game knows the value), probability-weighted, every output its own target;
+then fit the network to them by minibatches on the squared error (the TD update's loss, with the expected next
+value in place of the sampled one), by SGD or Adam. With `centred`, each turn's targets are first moved to the
+network's own mean over that turn (`centred_targets`): the fit learns the differences between a turn's plays,
+which decide its move, and leaves the level of the position alone. The 1-ply value has no dice noise in it and
+sees one roll further, so the fit moves the 0-ply network towards its 1-ply player; later rounds value fresh
+positions with the fitted network (fitted value iteration).
 """
 
 from __future__ import annotations
@@ -192,7 +195,7 @@ def fit(
     return loss_sum / max(1, len(order))
 
 
-def loss(net: TDNetwork, x: np.ndarray, targets: np.ndarray) -> float:
+def mean_loss(net: TDNetwork, x: np.ndarray, targets: np.ndarray) -> float:
     """The mean of ½ Σ (output − target)² per position, as `fit` reports it."""
     with torch.no_grad():
         out = net(torch.from_numpy(x)).numpy()

@@ -48,6 +48,7 @@ from training.td.distill import (
     lookahead_targets,
     mean_loss,
     sample_turns,
+    turn_ids,
 )
 from training.td.lookahead import outputs
 from training.td.network import TDNetwork
@@ -129,7 +130,7 @@ def main() -> None:
                 game, net, head, args.positions, random.Random(args.seed), exact, args.candidates, args.within
             )  # fmt: skip
             found = [q for t in turns for q in t]
-            turn = np.repeat(np.arange(len(turns)), [len(t) for t in turns])
+            turn = turn_ids(turns)
             targets = lookahead_targets(net, head, found, exact)
             x = encode_positions(net, found)
             print(

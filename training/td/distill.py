@@ -65,7 +65,9 @@ def sample_turns(
             ts = afterstates(state)
             eq, _ = evaluate_afterstates(net, head, ts, mover)
             chosen = best_index(eq, rng)
-            order = [chosen] + [i for i in np.argsort(-eq, kind="stable").tolist() if i != chosen][: candidates - 1]
+            order = [chosen]
+            if candidates > 1:  # the rest only when asked for: no sort on the plain path
+                order += [i for i in np.argsort(-eq, kind="stable").tolist() if i != chosen][: candidates - 1]
             turn = []
             for i in order:
                 after = ts[i].afterstate
@@ -94,6 +96,11 @@ def sample_positions(
 ) -> list[tuple[State, int]]:
     """`sample_turns`' `n` (afterstate, mover) pairs, one list."""
     return [p for turn in sample_turns(game, net, head, n, rng, exact, candidates, within) for p in turn]
+
+
+def turn_ids(turns: Sequence[Sequence[tuple[State, int]]]) -> np.ndarray:
+    """The turn index [N] of each position of `sample_turns`' turns, flattened in order."""
+    return np.repeat(np.arange(len(turns)), [len(t) for t in turns])
 
 
 def centred_targets(current: np.ndarray, targets: np.ndarray, turn: np.ndarray) -> np.ndarray:
@@ -230,8 +237,7 @@ def distill(
         targets = lookahead_targets(net, head, found, exact)
         x = encode_positions(net, found)
         if centred:
-            turn = np.repeat(np.arange(len(turns)), [len(t) for t in turns])
-            targets = centred_targets(outputs(net.forward_np(x)), targets, turn)
+            targets = centred_targets(outputs(net.forward_np(x)), targets, turn_ids(turns))
         last = fit(net, x, targets, alpha, epochs, rng, batch, optimizer)
         if report:
             report({"round": r + 1, "positions": len(found), "loss": last})

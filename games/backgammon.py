@@ -80,6 +80,7 @@ from games.backgammon_features import NUM_EXTENDED, NUM_FEATURES, extended_featu
 from games.base import (
     CHANCE,
     TERMINAL,
+    Afterstates,
     Game,
     IllegalActionError,
     NotationError,
@@ -228,6 +229,18 @@ _FEATURE_UNITS = {"none": 0, "hand": NUM_FEATURES, "extended": NUM_EXTENDED}
 _FEATURE_FUNCTIONS = {"hand": hand_features, "extended": extended_features}
 
 
+def _board_units(boards: np.ndarray) -> np.ndarray:
+    """The [N, 204] observation of boards [N, 2, 26] (viewer first) with the turn and dice units still zero."""
+    n = len(boards)
+    out = np.zeros((n, 204), dtype=np.float32)
+    out[:, :192] = _UNITS_NP[boards[:, :, 1:25]].reshape(n, 192)
+    out[:, 192] = boards[:, 0, 25] / 2
+    out[:, 193] = boards[:, 0, 0] / 15
+    out[:, 194] = boards[:, 1, 25] / 2
+    out[:, 195] = boards[:, 1, 0] / 15
+    return out
+
+
 def check_scoring(scoring: str) -> None:
     """ValueError unless `scoring` is one of backgammon's two scorings."""
     if scoring not in ("gammons", "winloss"):
@@ -292,21 +305,38 @@ class Backgammon(Game):
         n = len(states)
         raw = bytes(chain.from_iterable(s.boards[player] + s.boards[1 - player] for s in states))
         boards = np.frombuffer(raw, dtype=np.uint8).reshape(n, 2, 26)  # [N, own/opp, 26]
-        out = np.zeros((n, 204), dtype=np.float32)
-        out[:, :192] = _UNITS_NP[boards[:, :, 1:25]].reshape(n, 192)
-        out[:, 192] = boards[:, 0, 25] / 2
-        out[:, 193] = boards[:, 0, 0] / 15
-        out[:, 194] = boards[:, 1, 25] / 2
-        out[:, 195] = boards[:, 1, 0] / 15
+        out = _board_units(boards)
         for i, s in enumerate(states):
             if s._player == TERMINAL:
                 continue
             out[i, 196 if s._turn == player else 197] = float(s._turn >= 0)
             for d in s.dice:
                 out[i, 197 + d] += 1.0
+        return self._with_features(out, boards)
+
+    def board_observations(self, boards: np.ndarray, turn_unit: np.ndarray) -> np.ndarray:
+        """Observations of dice-less positions from boards [N, 2, 26] uint8 (the viewer's first): [N, D] float32.
+
+        turn_unit [N]: 196 where the viewer rolls next, 197 where the opponent does, -1 at a finished game
+        (the units `observations` sets from a state's turn); afterstates have no dice.
+        """
+        out = _board_units(boards)
+        rows = np.flatnonzero(turn_unit >= 0)
+        out[rows, turn_unit[rows]] = 1.0
+        return self._with_features(out, boards)
+
+    def _with_features(self, out: np.ndarray, boards: np.ndarray) -> np.ndarray:
         if self.features != "none":
             return np.concatenate([out, _FEATURE_FUNCTIONS[self.features](boards)], axis=1)
         return out
+
+    def afterstate_batch(self, nodes: Sequence[State]) -> Afterstates:
+        """Every distinct afterstate of each decision node, as boards (games/backgammon_plays.py)."""
+        if any(type(n) is not BackgammonState for n in nodes):  # cube states: their own plays()
+            return super().afterstate_batch(nodes)
+        from games.backgammon_plays import afterstate_batch
+
+        return afterstate_batch(self, nodes)
 
     def position_class(self, state: State) -> int:
         """0 while the two armies can still meet (contact), 1 in a pure race (no checker has an opposing one ahead)."""

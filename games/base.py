@@ -36,6 +36,37 @@ class NotationError(ValueError):
     """Move text that cannot be parsed in the game's notation."""
 
 
+class Afterstates:
+    """Every distinct afterstate of a batch of decision nodes: row j was made at node `node[j]`.
+
+    Rows are grouped by node, each node's in its `distinct_turns()` order. This default holds the
+    States; a game may hold its rows as arrays and make a State only when asked (`state(j)`).
+    `maybe_over` / `maybe_exact` flag the rows where the game may be over or know an exact value,
+    so a caller asks `state(j)` only for those.
+    """
+
+    def __init__(self, states: Sequence[State], node: np.ndarray):
+        self._states = list(states)
+        self.node = node  # [M] int
+        self.maybe_over = np.ones(len(self._states), dtype=bool)
+        self.maybe_exact = np.ones(len(self._states), dtype=bool)
+
+    def __len__(self) -> int:
+        return len(self.node)
+
+    def state(self, j: int) -> State:
+        """Row j as a State."""
+        return self._states[j]
+
+    def observations(self, encoder: Game, player: int) -> np.ndarray:
+        """`encoder`'s observations of every row seen by `player`: [M, *observation_shape]."""
+        return encoder.observations([self.state(j) for j in range(len(self))], player)
+
+    def position_class(self) -> np.ndarray:
+        """Each row's `Game.position_class`: [M] int."""
+        return np.array([self.state(j).game.position_class(self.state(j)) for j in range(len(self))], dtype=np.int64)
+
+
 class Game(ABC):
     """A two-player zero-sum game: its facts and its initial state."""
 
@@ -170,6 +201,16 @@ class Game(ABC):
         if not states:
             return np.zeros((0, *self.observation_shape), dtype=np.float32)
         return np.stack([s.observation(player) for s in states])
+
+    def afterstate_batch(self, nodes: Sequence[State]) -> Afterstates:
+        """Every distinct afterstate of each decision node in one batch (games may hold it as arrays)."""
+        states: list[State] = []
+        node: list[int] = []
+        for i, n in enumerate(nodes):
+            turns = n.distinct_turns()
+            states.extend(t.afterstate for t in turns)
+            node.extend([i] * len(turns))
+        return Afterstates(states, np.array(node, dtype=np.int64))
 
     def perft(self, state: State, depth: int) -> int:
         """Number of turn sequences of `depth` complete turns from `state` (games may speed this up)."""

@@ -135,3 +135,20 @@ def test_evaluate_ranks_every_play_searched_first_and_values_a_dropped_play_at_i
     dropped = by_actions[ev.turns[-1][0]]
     before_dice = agent.evaluate(dropped)
     assert before_dice.value == pytest.approx(-two_ply(net, head, dropped, mover), abs=1e-9)
+
+
+def test_best_plays_of_a_batch_are_each_nodes_own_best_afterstate():
+    # best_plays goes through the game's afterstate batch; each node alone, through evaluate_states, must agree
+    from games.testing import random_playout
+    from training.td.lookahead import best_plays
+
+    net, head = load_checkpoint(BUILTIN, BG)[:2]
+    net.exact = True
+    states, _ = random_playout(BG, seed=3)
+    nodes = [s for s in states if s.current_player in (0, 1)]
+    assert {n.current_player for n in nodes} == {0, 1}
+    for node, (after, eq) in zip(nodes, best_plays(net, head, nodes), strict=True):
+        ts = [t.afterstate for t in afterstates(node)]
+        own, _ = evaluate_states(net, head, ts, node.current_player)
+        j = int(np.argmax(own))
+        assert after.boards == ts[j].boards and eq == pytest.approx(float(own[j]), abs=1e-6)

@@ -6,13 +6,14 @@ Deeper search and move filters: training/td/search.py.
 from __future__ import annotations
 
 import random
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import NamedTuple
 
 import numpy as np
 
 from games import TERMINAL, Game, State, Turn
 from games.agent import cube_action_named
+from games.base import Afterstates
 from training.td.heads import Head
 from training.td.network import TDNetwork
 
@@ -61,15 +62,70 @@ def evaluate_states(net: TDNetwork, head: Head, states: Sequence[State], mover: 
     """
     acts = forward(net, states, mover)
     eq = head.equity(outputs(acts))
-    for i, s in enumerate(states):
-        payoff = game_over_payoff(s, mover)
+    _exact_rows(net, head, eq, states, range(len(states)), range(len(states)) if net.exact else (), mover)
+    return eq, acts
+
+
+def _exact_rows(
+    net: TDNetwork,
+    head: Head,
+    eq: np.ndarray,
+    states: Sequence[State],
+    over: Iterable[int],
+    exact: Iterable[int],
+    mover: int,
+) -> None:
+    """Overwrite eq [N] in place: the payoff where a game is over (rows `over`), the game's exact value (rows `exact`)."""
+    done = set()
+    for i in over:
+        payoff = game_over_payoff(states[i], mover)
         if payoff is not None:
             eq[i] = head.terminal_equity(payoff)
-        elif net.exact:
-            exact = s.game.exact_value(s, mover)  # backgammon: the bear-off database
-            if exact is not None:
-                eq[i] = exact
-    return eq, acts
+            done.add(i)
+    for i in exact:
+        if i not in done:
+            value = states[i].game.exact_value(states[i], mover)  # backgammon: the bear-off database
+            if value is not None:
+                eq[i] = value
+
+
+class _Rows:
+    """An Afterstates batch seen as a sequence of States (each made on first use)."""
+
+    def __init__(self, batch: Afterstates):
+        self.batch = batch
+
+    def __getitem__(self, j: int) -> State:
+        return self.batch.state(j)
+
+    def __len__(self) -> int:
+        return len(self.batch)
+
+
+def evaluate_batch(net: TDNetwork, head: Head, batch: Afterstates, mover: int) -> np.ndarray:
+    """Equity [M] for `mover` of every row of an afterstate batch `mover` has made (as `evaluate_states`)."""
+    if len(batch) == 0:
+        return np.zeros(0, dtype=np.float32)
+    encoder = net.encoder if net.encoder is not None else batch.state(0).game
+    x = batch.observations(encoder, mover).reshape(len(batch), -1)
+    x = x[:, : net.sizes[0]] if x.shape[1] != net.sizes[0] else x
+    out = net.forward_np(x)[-1]
+    if net.race is not None:
+        is_race = batch.position_class() == 1
+        if is_race.any():
+            out = np.where(is_race[:, None], net.race.forward_np(x)[-1], out)
+    eq = head.equity(out)
+    rows = _Rows(batch)
+    _exact_rows(
+        net,
+        head,
+        eq,
+        rows,
+        np.flatnonzero(batch.maybe_over),
+        np.flatnonzero(batch.maybe_exact) if net.exact else (),
+        mover,
+    )
+    return eq
 
 
 class RaceActs(NamedTuple):
@@ -151,17 +207,18 @@ def best_plays(net: TDNetwork, head: Head, nodes: Sequence[State]) -> list[tuple
     Every node's afterstates go through the network together, one forward pass per deciding player.
     """
     out: list[tuple[State, float] | None] = [None] * len(nodes)
-    groups: dict[int, tuple[list[tuple[int, int, int]], list[State]]] = {}  # player -> [(node, lo, hi)], states
+    groups: dict[int, list[int]] = {}  # player -> the nodes it decides
     for i, node in enumerate(nodes):
-        spans, states = groups.setdefault(node.current_player, ([], []))
-        ts = afterstates(node)
-        spans.append((i, len(states), len(states) + len(ts)))
-        states.extend(t.afterstate for t in ts)
-    for player, (spans, states) in groups.items():
-        eq, _ = evaluate_states(net, head, states, player)
-        for i, lo, hi in spans:
-            j = lo + int(np.argmax(eq[lo:hi]))
-            out[i] = (states[j], float(eq[j]))
+        groups.setdefault(node.current_player, []).append(i)
+    for player, idx in groups.items():
+        batch = nodes[idx[0]].game.afterstate_batch([nodes[i] for i in idx])
+        eq = evaluate_batch(net, head, batch, player)  # [M]
+        starts = np.flatnonzero(np.r_[True, batch.node[1:] != batch.node[:-1]])  # each node's first row
+        best = np.maximum.reduceat(eq, starts)[np.searchsorted(starts, np.arange(len(eq)), side="right") - 1]
+        top = np.flatnonzero(eq >= best)
+        _, first = np.unique(batch.node[top], return_index=True)  # the first best row of each node (argmax)
+        for k, j in zip(idx, top[first].tolist(), strict=True):
+            out[k] = (batch.state(j), float(eq[j]))
     return out  # type: ignore[return-value]
 
 

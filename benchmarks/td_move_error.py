@@ -116,6 +116,35 @@ def play_index(state: BackgammonState, actions: tuple[int, ...]) -> int:
     raise ValueError(f"play {actions} is not one of the {len(state.plays())} distinct plays")
 
 
+def load_plays(path: Path | None) -> dict[str, dict[str, float]]:
+    """The plays cache: {agent identity: {position key: play index, "_cpu": CPU s, "_moves": moves timed}}."""
+    if path is None or not path.exists():
+        return {}
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"--plays-cache {path}: not a plays cache written by this script ({e})") from None
+    if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+        raise ValueError(f"--plays-cache {path}: not a plays cache written by this script (expected agent -> plays)")
+    return data
+
+
+def agent_plays(agent: object, states: list[BackgammonState], known: dict[str, float]) -> tuple[list[int], float]:
+    """(the agent's play index at each state, its CPU s per move), choosing only where `known` lacks the position."""
+    picks = []
+    t = time.process_time()
+    fresh = 0
+    for s in states:
+        key = f"{s.position_id()}:{s.dice[0]}{s.dice[-1]}"
+        if key not in known:
+            known[key] = play_index(s, tuple(agent.choose_turn(s)))  # type: ignore[attr-defined]
+            fresh += 1
+        picks.append(int(known[key]))
+    known["_cpu"] = known.get("_cpu", 0.0) + time.process_time() - t
+    known["_moves"] = known.get("_moves", 0) + fresh
+    return picks, known["_cpu"] / max(known["_moves"], 1)
+
+
 def plot_curve(losses: dict[str, list[float]], clusters: list[object], out: Path) -> None:
     """Mean loss (± 1 se) against the checkpoint's games, one line per run folder (td:RUN/checkpoints/iter-N.pt)."""
     import matplotlib  # noqa: PLC0415
@@ -160,6 +189,13 @@ def main() -> None:
     p.add_argument("--cache", type=Path, default=None, help="JSON file of judged plays, reused across runs")
     p.add_argument("--agents", nargs="+", required=True)
     p.add_argument(
+        "--plays-cache",
+        type=Path,
+        default=None,
+        help="JSON file of each agent's plays by its identity (spec + network hash), reused across runs;"
+        " delete it when the search code changes",
+    )
+    p.add_argument(
         "--plot", type=Path, default=None, help="PNG: mean loss against games played, one line per run folder"
     )
     args = p.parse_args()
@@ -173,6 +209,10 @@ def main() -> None:
     except (sqlite3.Error, ValueError, GnubgError) as e:
         p.error(f"{args.db}: {e}")
     judge = Judge(gnubg, args.judge_ply, args.judge_top, args.cache)
+    try:
+        known_plays = load_plays(args.plays_cache)
+    except ValueError as e:
+        p.error(str(e))
     t0 = time.perf_counter()
     for s in states:
         judge.prepare(s)
@@ -185,9 +225,9 @@ def main() -> None:
     cpu: dict[str, float] = {}
     for spec in args.agents:
         agent = make_agent(spec, game, seed=args.seed)
-        t = time.process_time()
-        picks = [play_index(s, tuple(agent.choose_turn(s))) for s in states]
-        cpu[spec] = (time.process_time() - t) / len(states)
+        picks, cpu[spec] = agent_plays(agent, states, known_plays.setdefault(agent.identity, {}))
+        if args.plays_cache:
+            atomic_write(args.plays_cache, json.dumps(known_plays))
         losses[spec] = [judge.best(s) - judge.value(s, [i])[i] for s, i in zip(states, picks, strict=True)]
         judge.save()
     gnubg.close()

@@ -39,12 +39,13 @@ _ROLLS = [(a, b) for a in range(1, 7) for b in range(1, a + 1)]
 ROLL_WEIGHTS = np.array([1.0 if a == b else 2.0 for a, b in _ROLLS], dtype=np.float32)  # [21], sums to 36
 
 
-def _path_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(total distance [P], landing-point shifts [P, 3], absent-landing masks [P, 3], roll membership [P, 21]).
+def _path_tables() -> tuple[np.ndarray, np.ndarray, tuple[int, int, int], np.ndarray]:
+    """(total distance [P], landing-point shifts [P, 3], paths with 1+ / 2+ / 3+ intermediate landings, roll membership [P, 21]).
 
     Bit i of a mask is point i (the blot owner's frame; bit 0 the other side's bar). A path of total T
     hits from source k when bit k of the attackers and bit k + T of the blots are set and every
     intermediate landing k + m is open: with everything shifted to the target, `(open << (T - m))`.
+    Paths come with the most intermediate landings first, so the j-th landing's check covers a prefix.
     """
     paths: dict[tuple[int, ...], list[int]] = {}  # landing points of a path -> the rolls that have it
     for r, (a, b) in enumerate(_ROLLS):
@@ -52,26 +53,28 @@ def _path_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
             landings = tuple(np.cumsum(steps).tolist())
             if landings[-1] <= 24:
                 paths.setdefault(landings, []).append(r)
-    totals, shifts, absent = [], [], []
-    member = np.zeros((len(paths), len(_ROLLS)), dtype=np.float32)
-    for p, (landings, rolls) in enumerate(paths.items()):
+    ordered = sorted(paths.items(), key=lambda item: -len(item[0]))  # stable: most landings first
+    totals, shifts = [], []
+    member = np.zeros((len(ordered), len(_ROLLS)), dtype=np.float32)
+    for p, (landings, rolls) in enumerate(ordered):
         total, mids = landings[-1], landings[:-1]
         totals.append(total)
         shifts.append([total - m for m in mids] + [0] * (3 - len(mids)))
-        absent.append([0] * len(mids) + [ALL_BITS] * (3 - len(mids)))
         member[p, rolls] = 1.0
-    as_u64 = lambda x: np.array(x, dtype=np.uint64)  # noqa: E731
-    return as_u64(totals), as_u64(shifts), as_u64(absent), member
+    with_mids = tuple(sum(len(landings) > j + 1 for landings, _ in ordered) for j in range(3))
+    return np.array(totals, dtype=np.uint64), np.array(shifts, dtype=np.uint64), with_mids, member
 
 
-ALL_BITS = (1 << 64) - 1
-_TOTALS, _SHIFTS, _ABSENT, _MEMBER = _path_tables()
+_TOTALS, _SHIFTS, _WITH_MIDS, _MEMBER = _path_tables()
 _POINT_BITS = np.uint64(1) << np.arange(26, dtype=np.uint64)  # [26]
 
 
 def _bits(mask: np.ndarray) -> np.ndarray:
     """Bool [..., L] (L <= 26) -> uint64 [...] with bit i set where mask[..., i]."""
-    return (mask * _POINT_BITS[: mask.shape[-1]]).sum(axis=-1, dtype=np.uint64)
+    packed = np.packbits(mask, axis=-1, bitorder="little")  # [..., ceil(L / 8)] uint8
+    wide = np.zeros((*mask.shape[:-1], 4), dtype=np.uint8)
+    wide[..., : packed.shape[-1]] = packed
+    return wide.view("<u4")[..., 0].astype(np.uint64)
 
 
 def _mask(points: range) -> np.uint64:
@@ -85,11 +88,15 @@ _ONE = np.uint64(1)
 
 def _hits(attackers: np.ndarray, blots: np.ndarray, is_open: np.ndarray) -> np.ndarray:
     """The fraction of 36 rolls with a hitting path, from bit masks [N] in the blot owner's frame."""
-    hit = (attackers[:, None] << _TOTALS) & blots[:, None]  # [N, P]: bits at the targets
-    for j in range(3):
-        hit &= (is_open[:, None] << _SHIFTS[:, j]) | _ABSENT[:, j]
-    rolls = ((hit != 0).astype(np.float32) @ _MEMBER) > 0  # [N, 21]
-    return rolls.astype(np.float32) @ ROLL_WEIGHTS / 36.0
+    out = np.zeros(len(blots), dtype=np.float32)
+    rows = np.flatnonzero(blots)  # no blot, no shot: only these rows need the paths
+    attackers, blots, is_open = attackers[rows], blots[rows], is_open[rows]
+    hit = (attackers[:, None] << _TOTALS) & blots[:, None]  # [K, P]: bits at the targets
+    for j, m in enumerate(_WITH_MIDS):  # the j-th intermediate landing open, on the paths that have one
+        hit[:, :m] &= is_open[:, None] << _SHIFTS[:m, j]
+    rolls = ((hit != 0).astype(np.float32) @ _MEMBER) > 0  # [K, 21]
+    out[rows] = rolls.astype(np.float32) @ ROLL_WEIGHTS / 36.0
+    return out
 
 
 def _masks(me: np.ndarray, them: np.ndarray) -> tuple[np.ndarray, ...]:

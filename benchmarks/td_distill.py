@@ -42,6 +42,7 @@ from training.td.config import TDConfig
 from training.td.distill import (
     OPTIMIZERS,
     centred_targets,
+    choice_agreement,
     distill,
     encode_positions,
     fit,
@@ -145,7 +146,11 @@ def main() -> None:
         cut = len(x) - int(args.holdout * len(x))
         cut = int(np.searchsorted(turn, turn[cut])) if cut < len(x) else cut  # at a turn's start
         out = Path(args.out)
-        print(f"held-out loss of the network as it was: {mean_loss(net, x[cut:], targets[cut:]):.4g}")
+        held = (x[cut:], targets[cut:], turn[cut:])
+        print(
+            f"held-out loss of the network as it was: {mean_loss(net, *held[:2]):.4g},"
+            f" its choice agrees with the targets' in {choice_agreement(net, head, *held):.1%} of the turns"
+        )
         for alpha, epochs in fits:
             net, head, cfg, payload = load_checkpoint(args.init, game)
             last = fit(
@@ -154,7 +159,8 @@ def main() -> None:
             dest = out.with_name(f"{out.stem}-a{alpha:g}-e{epochs}{out.suffix}")
             write(dest, net, game, cfg, payload)
             print(
-                f"alpha {alpha:g}, {epochs} epochs: loss {last:.4g}, held out {mean_loss(net, x[cut:], targets[cut:]):.4g} -> {dest}"
+                f"alpha {alpha:g}, {epochs} epochs: loss {last:.4g}, held out {mean_loss(net, *held[:2]):.4g},"
+                f" choice agreement {choice_agreement(net, head, *held):.1%} -> {dest}"
             )
         return
     bar = tqdm(total=args.rounds, unit="round")

@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 
 import games
+from games.backgammon import START_POSITION_ID
 from games.base import sample_outcome
 from training.td import BUILTIN, load_checkpoint
 from training.td.distill import (
     centred_targets,
+    choice_agreement,
     distill,
     encode_positions,
     fit,
@@ -127,6 +129,23 @@ def test_centred_targets_keep_each_turns_differences_at_the_networks_own_mean():
     np.testing.assert_allclose(
         centred_targets(current, targets, turn), [[0.6, 0.2], [0.2, 0.0], [0.9, 0.0], [0.2, 0.4]], atol=1e-6
     )
+
+
+def test_choice_agreement_counts_the_turns_whose_best_row_is_the_targets_best():
+    game = games.make("backgammon", features="extended")
+    net, head = load_checkpoint(BUILTIN, game)[:2]
+    start = game.from_position_id(START_POSITION_ID, dice=(3, 1))
+    rows = [t.afterstate for t in afterstates(start)][:6]
+    x = game.observations(rows, 0)
+    own = net.forward_np(x)[-1]  # [6, n]: the network's own outputs as targets agree everywhere
+    eq = head.equity(own)
+    assert len(set(eq.round(6).tolist())) == 6  # no ties among the six
+    turn = np.array([0, 0, 1, 1, 1, 2])  # turn 2 has a single row: not counted
+    assert choice_agreement(net, head, x, own, turn) == 1.0
+    swapped = own.copy()
+    best0 = int(np.argmax(eq[:2]))
+    swapped[[0, 1]] = own[[1, 0]]  # turn 0's targets prefer the other row; turn 1 untouched
+    assert best0 in (0, 1) and choice_agreement(net, head, x, swapped, turn) == 0.5
 
 
 def test_sample_turns_group_a_turns_candidates_and_count_n_positions_in_all():

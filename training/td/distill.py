@@ -209,6 +209,25 @@ def mean_loss(net: TDNetwork, x: np.ndarray, targets: np.ndarray) -> float:
     return float(0.5 * ((out - targets) ** 2).sum() / max(1, len(x)))
 
 
+def choice_agreement(net: TDNetwork, head: Head, x: np.ndarray, targets: np.ndarray, turn: np.ndarray) -> float:
+    """The share of turns with two or more rows where the network's best row (by equity) is the targets' best.
+
+    A within-turn gauge of a fit: the move a turn's targets choose, which the loss (spent mostly on each
+    turn's level) does not show. NaN when no turn has two rows.
+    """
+    with torch.no_grad():
+        ours = head.equity(net(torch.from_numpy(x)).numpy())  # [N]
+    theirs = head.equity(targets)  # [N]
+    starts = np.flatnonzero(np.r_[True, turn[1:] != turn[:-1]])
+    sizes = np.diff(np.r_[starts, len(turn)])
+    agree = [
+        int(np.argmax(ours[a : a + k])) == int(np.argmax(theirs[a : a + k]))
+        for a, k in zip(starts.tolist(), sizes.tolist(), strict=True)
+        if k > 1
+    ]
+    return float(np.mean(agree)) if agree else float("nan")
+
+
 def distill(
     game: Game,
     net: TDNetwork,

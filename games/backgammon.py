@@ -84,6 +84,7 @@ from games.base import (
     Game,
     IllegalActionError,
     NotationError,
+    Rolled,
     State,
     Turn,
     apply_all,
@@ -233,7 +234,8 @@ def _board_units(boards: np.ndarray) -> np.ndarray:
     """The [N, 204] observation of boards [N, 2, 26] (viewer first) with the turn and dice units still zero."""
     n = len(boards)
     out = np.zeros((n, 204), dtype=np.float32)
-    out[:, :192] = _UNITS_NP[boards[:, :, 1:25]].reshape(n, 192)
+    points = boards[:, :, 1:25].reshape(n, 48).astype(np.intp)  # take() with machine-size indices: the fast gather
+    out[:, :192] = _UNITS_NP.take(points, axis=0).reshape(n, 192)
     out[:, 192] = boards[:, 0, 25] / 2
     out[:, 193] = boards[:, 0, 0] / 15
     out[:, 194] = boards[:, 1, 25] / 2
@@ -337,6 +339,14 @@ class Backgammon(Game):
         from games.backgammon_plays import afterstate_batch
 
         return afterstate_batch(self, nodes)
+
+    def roll_batch(self, chance_nodes: Sequence[State]) -> Rolled:
+        """Each chance node's 21 rolls and all their plays as boards, no decision node made (games/backgammon_plays.py)."""
+        if any(type(c) is not BackgammonState or c._player != CHANCE or c._turn < 0 for c in chance_nodes):
+            return super().roll_batch(chance_nodes)  # the opening roll, cube states
+        from games.backgammon_plays import roll_batch
+
+        return roll_batch(self, chance_nodes)
 
     def position_class(self, state: State) -> int:
         """0 while the two armies can still meet (contact), 1 in a pure race (no checker has an opposing one ahead)."""

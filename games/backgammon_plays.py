@@ -22,9 +22,9 @@ from itertools import chain
 
 import numpy as np
 
-from games.backgammon import CHANCE, PASS, TERMINAL, Backgammon, BackgammonState
+from games.backgammon import _REGULAR_OUTCOMES, CHANCE, TERMINAL, Backgammon, BackgammonState
 from games.backgammon_features import contact
-from games.base import Afterstates, State
+from games.base import Afterstates, Rolled, State
 from games.batched.backgammon import pack, sources
 
 _DESC = np.arange(25, 0, -1, dtype=np.int64)  # [25] source points, bar first
@@ -113,78 +113,124 @@ class BoardAfterstates(Afterstates):
         return 1 - contact(self.me, self.op).astype(np.int64)
 
 
+def _turn_rows(me: np.ndarray, op: np.ndarray, hi: np.ndarray, lo: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Every complete play of fresh rolls hi-lo (hi >= lo) at boards me / op [N, 26] (the mover's, its opponent's).
+
+    The rules of a whole turn: play as many dice as the roll allows (a double up to four), with a non-double
+    the larger die when only one can be played; no play at all is PASS (the boards unchanged). Returns
+    (me [K, 26], op [K, 26], node [K]) grouped by node in `plays()` order, duplicates not yet removed.
+    """
+    n = len(me)
+    double = hi == lo
+    reps = np.where(double, 1, 2)  # doubles: one row (non-increasing sources); others: high first, then low first
+    row_node = np.repeat(np.arange(n), reps)
+    second = np.zeros(len(row_node), dtype=bool)
+    second[np.cumsum(reps) - 1] = ~double  # the low-first row of each non-double
+    seq = np.empty((len(row_node), 4), dtype=np.int64)
+    seq[:, 0] = np.where(second, lo[row_node], hi[row_node])
+    seq[:, 1] = np.where(second, hi[row_node], lo[row_node])
+    seq[:, 2:] = hi[row_node, None]
+    edge = np.zeros((n, 1), dtype=bool)
+    opn = pack(np.concatenate([edge, op[:, 24:0:-1] < 2, edge], axis=1))  # [N] the mover's open points 1..24
+    cur_me, cur_op, cur_second = me[row_node], op[row_node], second
+    top = np.full(len(row_node), 25, dtype=np.int64)
+    steps = []  # per step: (me, op, node, source, low die first)
+    for step in range(4):
+        live = np.ones(len(row_node), dtype=bool) if step < 2 else double[row_node]
+        row_node, seq, cur_me, cur_op, top, cur_second = (
+            a[live] for a in (row_node, seq, cur_me, cur_op, top, cur_second)
+        )
+        if len(row_node) == 0:
+            break
+        parent, cur_me, cur_op, src = _expand(cur_me, cur_op, opn[row_node], seq[:, step], top)
+        row_node, seq, cur_second = row_node[parent], seq[parent], cur_second[parent]
+        top = np.where(double[row_node], src, 25)
+        steps.append((cur_me, cur_op, row_node, src, cur_second))
+    depth = np.zeros(n, dtype=np.int64)  # the most checker moves each node's roll can play
+    for k, (_, _, nodes, _, _) in enumerate(steps):
+        depth[nodes] = k + 1
+    parts_me, parts_op, parts_node = [], [], []
+    for k, (m, o, nodes, src, low_first) in enumerate(steps):
+        keep = depth[nodes] == k + 1
+        if k == 0:  # one die only: the larger if it plays (rows of the high-first order), sources ascending
+            has_high = np.zeros(n, dtype=bool)
+            has_high[nodes[keep & ~low_first]] = True
+            keep &= ~(low_first & has_high[nodes])
+            rows = np.flatnonzero(keep)
+            rows = rows[np.lexsort((src[rows], nodes[rows]))]
+        else:
+            rows = np.flatnonzero(keep)
+        parts_me.append(m[rows])
+        parts_op.append(o[rows])
+        parts_node.append(nodes[rows])
+    stuck = np.flatnonzero(depth == 0)  # PASS
+    parts_me.append(me[stuck])
+    parts_op.append(op[stuck])
+    parts_node.append(stuck)
+    all_node = np.concatenate(parts_node)
+    order = np.argsort(all_node, kind="stable")  # each node's rows come from one part, in their order
+    return np.concatenate(parts_me)[order], np.concatenate(parts_op)[order], all_node[order]
+
+
+def _distinct(
+    game: Backgammon, me: np.ndarray, op: np.ndarray, node: np.ndarray, mover: np.ndarray, made: dict[int, State]
+) -> BoardAfterstates:
+    """The batch of rows grouped by node, each node's duplicates after its first dropped (`made`: row -> State)."""
+    key = np.concatenate(
+        [node.astype(">i4").view(np.uint8).reshape(-1, 4), me.view(np.uint8), op.view(np.uint8)], axis=1
+    )
+    _, first = np.unique(np.ascontiguousarray(key).view(np.dtype((np.void, key.shape[1]))).ravel(), return_index=True)
+    first.sort()
+    kept = {j: made[int(r)] for j, r in enumerate(first.tolist()) if int(r) in made} if made else {}
+    return BoardAfterstates(game, me[first], op[first], mover[node[first]], node[first], kept)
+
+
 def afterstate_batch(game: Backgammon, nodes: Sequence[BackgammonState]) -> BoardAfterstates:
     """Every distinct afterstate of each decision node, grouped by node in `plays()` order."""
     me, op = _boards(nodes)
     mover = np.array([nd._player for nd in nodes], dtype=np.int64)
-    fresh = []  # nodes at the start of a turn that uses all its dice-steps: expanded as arrays
-    scalar = []
-    for i, nd in enumerate(nodes):
-        dice, left = nd.dice, nd._left
-        full = len(dice) == 4 or (len(dice) == 2 and left == 2)
-        if full and left > 0 and nd._legal != [PASS]:
-            fresh.append(i)
-        else:
-            scalar.append(i)
-    parts_me, parts_op, parts_node = [], [], []
+    fresh = [i for i, nd in enumerate(nodes) if len(nd.dice) == 4 or (len(nd.dice) == 2 and nd.dice[0] != nd.dice[1])]
+    parts = []  # (me, op, node, State or None per row)
     if fresh:
         idx = np.array(fresh, dtype=np.int64)
         hi = np.array([nodes[i].dice[0] for i in fresh], dtype=np.int64)
         lo = np.array([nodes[i].dice[-1] for i in fresh], dtype=np.int64)
-        need = np.array([nodes[i]._left for i in fresh], dtype=np.int64)
-        double = hi == lo
-        # one row per order: doubles one (non-increasing sources), non-doubles two (high first, then low first)
-        reps = np.where(double, 1, 2)
-        row_node = np.repeat(np.arange(len(fresh)), reps)
-        second = np.zeros(len(row_node), dtype=bool)
-        second[np.cumsum(reps) - 1] = ~double  # the low-first row of each non-double
-        seq = np.empty((len(row_node), 4), dtype=np.int64)
-        seq[:, 0] = np.where(second, lo[row_node], hi[row_node])
-        seq[:, 1] = np.where(second, hi[row_node], lo[row_node])
-        seq[:, 2:] = hi[row_node, None]
-        opn_node = pack(
-            np.concatenate(
-                [np.zeros((len(fresh), 1), bool), op[idx][:, 24:0:-1] < 2, np.zeros((len(fresh), 1), bool)], axis=1
-            )
-        )
-        cur_me, cur_op = me[idx][row_node], op[idx][row_node]
-        top = np.full(len(row_node), 25, dtype=np.int64)
-        for step in range(4):
-            parent, cur_me, cur_op, src = _expand(cur_me, cur_op, opn_node[row_node], seq[:, step], top)
-            row_node, seq = row_node[parent], seq[parent]
-            top = np.where(double[row_node], src, 25)
-            done = need[row_node] == step + 1
-            if done.any():
-                parts_me.append(cur_me[done])
-                parts_op.append(cur_op[done])
-                parts_node.append(idx[row_node[done]])
-                keep = ~done
-                row_node, seq, cur_me, cur_op, top = row_node[keep], seq[keep], cur_me[keep], cur_op[keep], top[keep]
-            if len(row_node) == 0:
-                break
-    made_rows: list[State] = []
-    for i in scalar:
-        for t in nodes[i].plays():
-            s = t.afterstate
+        f_me, f_op, f_node = _turn_rows(me[idx], op[idx], hi, lo)
+        parts.append((f_me, f_op, idx[f_node], [None] * len(f_node)))
+    fresh_set = set(fresh)
+    for i in range(len(nodes)):  # mid-turn: the scalar enumeration
+        if i not in fresh_set:
             m = int(mover[i])
-            parts_me.append(np.array([s.boards[m]], dtype=np.int8))
-            parts_op.append(np.array([s.boards[1 - m]], dtype=np.int8))
-            parts_node.append(np.array([i], dtype=np.int64))
-            made_rows.append(s)
-    if not parts_node:
+            after = [t.afterstate for t in nodes[i].plays()]
+            rows = np.array([s.boards[m] + s.boards[1 - m] for s in after], dtype=np.int8).reshape(-1, 2, 26)
+            parts.append((rows[:, 0], rows[:, 1], np.full(len(after), i, dtype=np.int64), after))
+    if not parts:
         empty = np.zeros((0, 26), dtype=np.int8)
         return BoardAfterstates(game, empty, empty, np.zeros(0, np.int64), np.zeros(0, np.int64), {})
-    all_me, all_op, all_node = np.concatenate(parts_me), np.concatenate(parts_op), np.concatenate(parts_node)
-    n_fresh = len(all_node) - len(made_rows)
-    made_at = np.zeros(len(all_node), dtype=np.int64) - 1
-    made_at[n_fresh:] = np.arange(len(made_rows))
-    order = np.argsort(all_node, kind="stable")  # rows of a node come out of one step, in their order
-    all_me, all_op, all_node, made_at = all_me[order], all_op[order], all_node[order], made_at[order]
-    key = np.concatenate(
-        [all_node.astype(">i4").view(np.uint8).reshape(-1, 4), all_me.view(np.uint8), all_op.view(np.uint8)], axis=1
-    )
-    _, first = np.unique(np.ascontiguousarray(key).view(np.dtype((np.void, key.shape[1]))).ravel(), return_index=True)
-    first.sort()
-    scalar_rows = np.flatnonzero(made_at[first] >= 0)
-    made = {int(j): made_rows[made_at[first[j]]] for j in scalar_rows}
-    return BoardAfterstates(game, all_me[first], all_op[first], mover[all_node[first]], all_node[first], made)
+    all_node = np.concatenate([pt[2] for pt in parts])
+    order = np.argsort(all_node, kind="stable")
+    states = [s for pt in parts for s in pt[3]]
+    made = {j: states[r] for j, r in enumerate(order.tolist()) if states[r] is not None}
+    all_me = np.concatenate([pt[0] for pt in parts])[order]
+    all_op = np.concatenate([pt[1] for pt in parts])[order]
+    return _distinct(game, all_me, all_op, all_node[order], mover, made)
+
+
+_ROLL_HI = np.array([max(o // 6, o % 6) + 1 for o, _ in _REGULAR_OUTCOMES], dtype=np.int64)  # [21]
+_ROLL_LO = np.array([min(o // 6, o % 6) + 1 for o, _ in _REGULAR_OUTCOMES], dtype=np.int64)  # [21]
+_ROLL_P = [p for _, p in _REGULAR_OUTCOMES]
+
+
+def roll_batch(game: Backgammon, chance_nodes: Sequence[BackgammonState]) -> Rolled:
+    """Each chance node's 21 rolls as decision nodes (in `chance_outcomes()` order) and all their afterstates."""
+    n = len(chance_nodes)
+    roller = np.array([c._turn for c in chance_nodes], dtype=np.int64)
+    raw = bytes(chain.from_iterable(c.boards[c._turn] + c.boards[1 - c._turn] for c in chance_nodes))
+    both = np.frombuffer(raw, dtype=np.uint8).reshape(n, 2, 26).astype(np.int8)
+    k = len(_ROLL_P)
+    me, op = np.repeat(both[:, 0], k, axis=0), np.repeat(both[:, 1], k, axis=0)  # [21N, 26]
+    hi, lo = np.tile(_ROLL_HI, n), np.tile(_ROLL_LO, n)
+    r_me, r_op, r_node = _turn_rows(me, op, hi, lo)
+    player = np.repeat(roller, k)
+    batch = _distinct(game, r_me, r_op, r_node, player, {})
+    return Rolled(np.repeat(np.arange(n), k), np.tile(_ROLL_P, n), player, batch)

@@ -67,6 +67,15 @@ class Afterstates:
         return np.array([self.state(j).game.position_class(self.state(j)) for j in range(len(self))], dtype=np.int64)
 
 
+class Rolled(NamedTuple):
+    """Chance nodes' outcomes as decision nodes d (`Game.roll_batch`) and every afterstate of those nodes."""
+
+    owner: np.ndarray  # [D] the chance node decision node d came from
+    prob: np.ndarray  # [D] its outcome's probability
+    player: np.ndarray  # [D] the player deciding at d
+    afterstates: Afterstates  # its `node` indexes the decision nodes d
+
+
 class Game(ABC):
     """A two-player zero-sum game: its facts and its initial state."""
 
@@ -211,6 +220,21 @@ class Game(ABC):
             states.extend(t.afterstate for t in turns)
             node.extend([i] * len(turns))
         return Afterstates(states, np.array(node, dtype=np.int64))
+
+    def roll_batch(self, chance_nodes: Sequence[State]) -> Rolled:
+        """Every chance outcome of each chance node as a decision node (in `chance_outcomes()` order), and all
+        their afterstates in one batch; each outcome must lead to a decision node (games may do it as arrays)."""
+        owner, prob, decisions = [], [], []
+        for i, c in enumerate(chance_nodes):
+            for o, p in c.chance_outcomes():
+                d = c.apply(o)
+                if d.current_player not in (0, 1):
+                    raise ValueError(f"roll_batch: an outcome of {c!r} leads to no decision ({d!r})")
+                owner.append(i)
+                prob.append(p)
+                decisions.append(d)
+        player = np.array([d.current_player for d in decisions], dtype=np.int64)
+        return Rolled(np.array(owner, dtype=np.int64), np.array(prob), player, self.afterstate_batch(decisions))
 
     def perft(self, state: State, depth: int) -> int:
         """Number of turn sequences of `depth` complete turns from `state` (games may speed this up)."""

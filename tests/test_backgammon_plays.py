@@ -94,3 +94,19 @@ def test_cube_states_and_other_games_take_the_generic_batch():
     batch = ttt.afterstate_batch([start, start.apply(4)])
     assert batch.node.tolist() == [0] * 9 + [1] * 8
     assert [batch.state(j).key() for j in range(9)] == [t.afterstate.key() for t in start.distinct_turns()]
+
+
+def test_roll_batch_gives_each_chance_nodes_21_rolls_and_their_plays_in_order():
+    chance = []
+    for seed in range(2):
+        states, _ = random_playout(G, seed=seed)
+        chance.extend(s for s in states if s.is_chance() and s.turn >= 0)
+    rolled = G.roll_batch(chance)
+    decisions = [(i, p, c.apply(o)) for i, c in enumerate(chance) for o, p in c.chance_outcomes()]
+    assert rolled.owner.tolist() == [i for i, _, _ in decisions]
+    assert rolled.prob.tolist() == [p for _, p, _ in decisions]
+    assert rolled.player.tolist() == [d.current_player for _, _, d in decisions]
+    _same_as_plays([d for _, _, d in decisions], rolled.afterstates)
+    single = np.bincount(rolled.afterstates.node) == 1
+    assert single.any()  # some rolls have one play only (forced, or PASS from the bar)
+    assert G.roll_batch([G.initial_state()]).owner.tolist() == [0] * 30  # the opening roll: the generic batch

@@ -175,8 +175,30 @@ def lookahead_equity(net: TDNetwork, head: Head, after: State, mover: int) -> fl
         return head.terminal_equity(payoff)
     after = past_cube(after)
     if after.is_chance():
-        return replies_equity(net, head, [(p, after.apply(o)) for o, p in after.chance_outcomes()], mover)
+        return rolls_equity(net, head, [(1.0, after)], mover)
     return reply_equity(net, head, after, mover)
+
+
+def rolls_equity(net: TDNetwork, head: Head, chances: Sequence[tuple[float, State]], mover: int) -> float:
+    """Σ p · q · (equity for `mover` after the best 0-ply play at each outcome q of each chance node p).
+
+    The game's `roll_batch` gives every outcome's plays at once (backgammon: as boards, no decision node
+    made); summed in the order `replies_equity` would sum the same nodes.
+    """
+    rolled = chances[0][1].game.roll_batch([c for _, c in chances])
+    players = set(rolled.player.tolist())
+    if len(players) != 1:  # the outcomes go to different deciders: one pass per player
+        nodes = [(p * q, c.apply(o)) for p, c in chances for o, q in c.chance_outcomes()]
+        return replies_equity(net, head, nodes, mover)
+    player = players.pop()
+    batch = rolled.afterstates
+    eq = evaluate_batch(net, head, batch, player)  # [M]
+    best = np.maximum.reduceat(eq, np.flatnonzero(np.r_[True, batch.node[1:] != batch.node[:-1]])).tolist()  # [D]
+    sign = 1.0 if player == mover else -1.0
+    total = 0.0
+    for owner, q, value in zip(rolled.owner.tolist(), rolled.prob.tolist(), best, strict=True):
+        total += chances[owner][0] * q * (sign * value)
+    return total
 
 
 def replies_equity(net: TDNetwork, head: Head, nodes: Sequence[tuple[float, State]], mover: int) -> float:

@@ -32,6 +32,7 @@ from training.td.lookahead import (
     lookahead_equity,
     past_cube,
     replies_equity,
+    rolls_equity,
     split_finished,
 )
 from training.td.network import TDNetwork
@@ -73,13 +74,15 @@ def two_ply(net: TDNetwork, head: Head, after: State, mover: int) -> float:
     total, live = split_finished(head, rolls, mover)
     done, replies = split_finished(head, best_replies(net, head, live), mover)
     total += done
+    ours = [(p, past_cube(reply)) for p, reply in replies]  # (probability, the position before our roll)
+    if ours and all(node.is_chance() for _, node in ours):
+        return total + rolls_equity(net, head, ours, mover)  # every roll of every reply in one batch
     deeper: list[tuple[float, State]] = []  # (probability, our decision node after the opponent's reply and our roll)
-    for p, reply in replies:
-        ours = past_cube(reply)
-        if ours.is_chance():
-            deeper.extend((p * q, ours.apply(o)) for o, q in ours.chance_outcomes())
+    for p, node in ours:
+        if node.is_chance():
+            deeper.extend((p * q, node.apply(o)) for o, q in node.chance_outcomes())
         else:
-            deeper.append((p, ours))
+            deeper.append((p, node))
     return total + (replies_equity(net, head, deeper, mover) if deeper else 0.0)
 
 

@@ -92,7 +92,7 @@ def test_td_spec_options_build_the_filter_and_two_ply_defaults_to_gnubgs():
 def test_the_shipped_network_plays_2_ply_with_its_wider_last_filter_unless_told_otherwise():
     agent = make_agent("td:builtin", BG)
     assert (agent.ply, agent.net.exact) == (2, True)
-    assert agent.move_filter == MoveFilter(top=8, within=0.16, top1=3, within1=0.08)
+    assert agent.move_filter == MoveFilter(top=8, within=0.16, top1=5, within1=0.12)
     assert make_agent("td:builtin,top1=2,within1=0.04", BG).move_filter == MoveFilter(top=8, within=0.16)
     assert make_agent("td:builtin,ply=0", BG).ply == 0
 

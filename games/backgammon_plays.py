@@ -1,18 +1,21 @@
-"""Backgammon's distinct afterstates of many decision nodes at once, as numpy boards (`Game.afterstate_batch`).
+"""Backgammon's afterstates of many turns at once, as numpy boards (`Game.afterstate_batch`, `Game.roll_batch`).
 
-A search's inner layers (1-ply's replies, 2-ply's hundreds of nodes per candidate) need, for every
-node, the value of its best play — not Turn objects. Here a whole batch of fresh turns is expanded
-checker move by checker move as arrays, so a State is made only for the few rows a caller asks for:
+A search's inner layers (1-ply's replies, 2-ply's 441 (reply, roll) turns per candidate) need, for every
+node, the value of its best play — not Turn objects, nor decision nodes. Here a whole batch of fresh
+rolls is expanded checker move by checker move as arrays, and a State is made only for the rows a caller
+asks for (`BoardAfterstates.state`):
 
-- Each node starts as one row per order of its dice (non-doubles: high-low, then low-high; doubles:
-  one row, sources non-increasing so that no permutation is played twice), and every step moves one
-  checker from each legal source (`games.batched.backgammon.sources`, the batched twin's rule).
-- A node's plays are the rows that made all its `left` moves (the most the roll allows, known from
-  the node); rows that could not go on drop out.
-- Duplicates (same boards of the same node) keep the first row, so each node's afterstates come in the
-  order of `BackgammonState.plays()` (the same nested loops: order, then sources descending).
+- Each roll starts as one row per order of its dice (non-doubles: high-low, then low-high; doubles: one
+  row, sources non-increasing so that no permutation is played twice); every step moves one checker from
+  each legal source (`games.batched.backgammon.sources`, the batched twin's rule).
+- The rules of a whole turn, from the rows alone: the plays are the rows that made the most moves any row of
+  that roll made; with a single die of a non-double, the larger die's moves if there are any; with none,
+  PASS (the boards unchanged).
+- Duplicates (the same boards from the same roll) keep their first row, so each node's afterstates come in
+  the order of `BackgammonState.plays()` (its nested loops: order, then sources descending; single moves
+  by source ascending, as its sorted legal actions).
 
-Nodes mid-turn, at PASS, or with a single usable die of a non-double take the scalar `plays()`.
+Decision nodes mid-turn take the scalar `plays()`.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from itertools import chain
 
 import numpy as np
 
-from games.backgammon import _REGULAR_OUTCOMES, CHANCE, TERMINAL, Backgammon, BackgammonState
+from games.backgammon import CHANCE, TERMINAL, Backgammon, BackgammonState
 from games.backgammon_features import contact
 from games.base import Afterstates, Rolled, State
 from games.batched.backgammon import pack, sources
@@ -216,21 +219,19 @@ def afterstate_batch(game: Backgammon, nodes: Sequence[BackgammonState]) -> Boar
     return _distinct(game, all_me, all_op, all_node[order], mover, made)
 
 
-_ROLL_HI = np.array([max(o // 6, o % 6) + 1 for o, _ in _REGULAR_OUTCOMES], dtype=np.int64)  # [21]
-_ROLL_LO = np.array([min(o // 6, o % 6) + 1 for o, _ in _REGULAR_OUTCOMES], dtype=np.int64)  # [21]
-_ROLL_P = [p for _, p in _REGULAR_OUTCOMES]
-
-
 def roll_batch(game: Backgammon, chance_nodes: Sequence[BackgammonState]) -> Rolled:
     """Each chance node's 21 rolls as decision nodes (in `chance_outcomes()` order) and all their afterstates."""
     n = len(chance_nodes)
+    outcomes = chance_nodes[0].chance_outcomes()  # the 21 regular rolls: the same at every node past the opening
+    roll_hi = np.array([max(o // 6, o % 6) + 1 for o, _ in outcomes], dtype=np.int64)  # [21]
+    roll_lo = np.array([min(o // 6, o % 6) + 1 for o, _ in outcomes], dtype=np.int64)  # [21]
     roller = np.array([c._turn for c in chance_nodes], dtype=np.int64)
     raw = bytes(chain.from_iterable(c.boards[c._turn] + c.boards[1 - c._turn] for c in chance_nodes))
     both = np.frombuffer(raw, dtype=np.uint8).reshape(n, 2, 26).astype(np.int8)
-    k = len(_ROLL_P)
+    k = len(outcomes)
     me, op = np.repeat(both[:, 0], k, axis=0), np.repeat(both[:, 1], k, axis=0)  # [21N, 26]
-    hi, lo = np.tile(_ROLL_HI, n), np.tile(_ROLL_LO, n)
+    hi, lo = np.tile(roll_hi, n), np.tile(roll_lo, n)
     r_me, r_op, r_node = _turn_rows(me, op, hi, lo)
     player = np.repeat(roller, k)
     batch = _distinct(game, r_me, r_op, r_node, player, {})
-    return Rolled(np.repeat(np.arange(n), k), np.tile(_ROLL_P, n), player, batch)
+    return Rolled(np.repeat(np.arange(n), k), np.tile([p for _, p in outcomes], n), player, batch)

@@ -6,7 +6,7 @@ Deeper search and move filters: training/td/search.py.
 from __future__ import annotations
 
 import random
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -62,15 +62,15 @@ def evaluate_states(net: TDNetwork, head: Head, states: Sequence[State], mover: 
     """
     acts = forward(net, states, mover)
     eq = head.equity(outputs(acts))
-    _exact_rows(net, head, eq, states, range(len(states)), range(len(states)) if net.exact else (), mover)
+    rows = range(len(states))
+    _exact_rows(head, eq, states.__getitem__, rows, rows if net.exact else (), mover)
     return eq, acts
 
 
 def _exact_rows(
-    net: TDNetwork,
     head: Head,
     eq: np.ndarray,
-    states: Sequence[State],
+    state_of: Callable[[int], State],
     over: Iterable[int],
     exact: Iterable[int],
     mover: int,
@@ -78,28 +78,16 @@ def _exact_rows(
     """Overwrite eq [N] in place: the payoff where a game is over (rows `over`), the game's exact value (rows `exact`)."""
     done = set()
     for i in over:
-        payoff = game_over_payoff(states[i], mover)
+        payoff = game_over_payoff(state_of(i), mover)
         if payoff is not None:
             eq[i] = head.terminal_equity(payoff)
             done.add(i)
     for i in exact:
         if i not in done:
-            value = states[i].game.exact_value(states[i], mover)  # backgammon: the bear-off database
+            s = state_of(i)
+            value = s.game.exact_value(s, mover)  # backgammon: the bear-off database
             if value is not None:
                 eq[i] = value
-
-
-class _Rows:
-    """An Afterstates batch seen as a sequence of States (each made on first use)."""
-
-    def __init__(self, batch: Afterstates):
-        self.batch = batch
-
-    def __getitem__(self, j: int) -> State:
-        return self.batch.state(j)
-
-    def __len__(self) -> int:
-        return len(self.batch)
 
 
 def evaluate_batch(net: TDNetwork, head: Head, batch: Afterstates, mover: int) -> np.ndarray:
@@ -115,16 +103,8 @@ def evaluate_batch(net: TDNetwork, head: Head, batch: Afterstates, mover: int) -
         if is_race.any():
             out = np.where(is_race[:, None], net.race.forward_np(x)[-1], out)
     eq = head.equity(out)
-    rows = _Rows(batch)
-    _exact_rows(
-        net,
-        head,
-        eq,
-        rows,
-        np.flatnonzero(batch.maybe_over),
-        np.flatnonzero(batch.maybe_exact) if net.exact else (),
-        mover,
-    )
+    exact = np.flatnonzero(batch.maybe_exact) if net.exact else ()
+    _exact_rows(head, eq, batch.state, np.flatnonzero(batch.maybe_over), exact, mover)
     return eq
 
 
@@ -236,7 +216,7 @@ def best_plays(net: TDNetwork, head: Head, nodes: Sequence[State]) -> list[tuple
         batch = nodes[idx[0]].game.afterstate_batch([nodes[i] for i in idx])
         eq = evaluate_batch(net, head, batch, player)  # [M]
         starts = np.flatnonzero(np.r_[True, batch.node[1:] != batch.node[:-1]])  # each node's first row
-        best = np.maximum.reduceat(eq, starts)[np.searchsorted(starts, np.arange(len(eq)), side="right") - 1]
+        best = np.maximum.reduceat(eq, starts)[batch.node]  # [M] its node's best (every node has a row: PASS)
         top = np.flatnonzero(eq >= best)
         _, first = np.unique(batch.node[top], return_index=True)  # the first best row of each node (argmax)
         for k, j in zip(idx, top[first].tolist(), strict=True):

@@ -165,9 +165,12 @@ def rolls_equity(net: TDNetwork, head: Head, chances: Sequence[tuple[float, Stat
     The game's `roll_batch` gives every outcome's plays at once (backgammon: as boards, no decision node
     made); summed in the order `replies_equity` would sum the same nodes.
     """
-    rolled = chances[0][1].game.roll_batch([c for _, c in chances])
-    players = set(rolled.player.tolist())
-    if len(players) != 1:  # the outcomes go to different deciders: one pass per player
+    try:
+        rolled = chances[0][1].game.roll_batch([c for _, c in chances])
+        players = set(rolled.player.tolist())
+    except ValueError:  # some outcome ends the game or leads to another chance node
+        players = set()
+    if len(players) != 1:  # or the outcomes go to different deciders: node by node, one pass per player
         nodes = [(p * q, c.apply(o)) for p, c in chances for o, q in c.chance_outcomes()]
         return replies_equity(net, head, nodes, mover)
     player = players.pop()

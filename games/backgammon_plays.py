@@ -34,10 +34,10 @@ _DESC = np.arange(25, 0, -1, dtype=np.int64)  # [25] source points, bar first
 _TOP_MASK = (np.int64(2) << np.arange(26, dtype=np.int64)) - 1  # [26] bits 0..top
 
 
-def _boards(nodes: Sequence[BackgammonState]) -> tuple[np.ndarray, np.ndarray]:
-    """(the movers' boards, the opponents' boards), int8 [N, 26] each in its own frame."""
-    raw = bytes(chain.from_iterable(n.boards[n._player] + n.boards[1 - n._player] for n in nodes))
-    both = np.frombuffer(raw, dtype=np.uint8).reshape(len(nodes), 2, 26).astype(np.int8)
+def _boards(states: Sequence[BackgammonState], sides: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    """(each state's board of side `sides[i]`, the other side's), int8 [N, 26] each in its own frame."""
+    raw = bytes(chain.from_iterable(s.boards[m] + s.boards[1 - m] for s, m in zip(states, sides, strict=True)))
+    both = np.frombuffer(raw, dtype=np.uint8).reshape(len(states), 2, 26).astype(np.int8)
     return both[:, 0], both[:, 1]
 
 
@@ -176,62 +176,63 @@ def _turn_rows(me: np.ndarray, op: np.ndarray, hi: np.ndarray, lo: np.ndarray) -
 
 
 def _distinct(
-    game: Backgammon, me: np.ndarray, op: np.ndarray, node: np.ndarray, mover: np.ndarray, made: dict[int, State]
+    game: Backgammon,
+    me: np.ndarray,
+    op: np.ndarray,
+    node: np.ndarray,
+    mover: np.ndarray,
+    made_at: np.ndarray | None = None,
+    made: Sequence[State] = (),
 ) -> BoardAfterstates:
-    """The batch of rows grouped by node, each node's duplicates after its first dropped (`made`: row -> State)."""
+    """The batch of rows grouped by node, each node's duplicates after its first dropped.
+
+    `made_at` [K]: where a row is already a State, its index in `made` (-1 elsewhere).
+    """
     key = np.concatenate(
         [node.astype(">i4").view(np.uint8).reshape(-1, 4), me.view(np.uint8), op.view(np.uint8)], axis=1
     )
     _, first = np.unique(np.ascontiguousarray(key).view(np.dtype((np.void, key.shape[1]))).ravel(), return_index=True)
     first.sort()
-    kept = {j: made[int(r)] for j, r in enumerate(first.tolist()) if int(r) in made} if made else {}
+    kept: dict[int, State] = {}
+    if made_at is not None:
+        at = made_at[first]
+        kept = {int(j): made[at[j]] for j in np.flatnonzero(at >= 0)}
     return BoardAfterstates(game, me[first], op[first], mover[node[first]], node[first], kept)
 
 
 def afterstate_batch(game: Backgammon, nodes: Sequence[BackgammonState]) -> BoardAfterstates:
     """Every distinct afterstate of each decision node, grouped by node in `plays()` order."""
-    me, op = _boards(nodes)
     mover = np.array([nd._player for nd in nodes], dtype=np.int64)
+    me, op = _boards(nodes, mover.tolist())
     fresh = [i for i, nd in enumerate(nodes) if len(nd.dice) == 4 or (len(nd.dice) == 2 and nd.dice[0] != nd.dice[1])]
-    parts = []  # (me, op, node, State or None per row)
-    if fresh:
-        idx = np.array(fresh, dtype=np.int64)
-        hi = np.array([nodes[i].dice[0] for i in fresh], dtype=np.int64)
-        lo = np.array([nodes[i].dice[-1] for i in fresh], dtype=np.int64)
-        f_me, f_op, f_node = _turn_rows(me[idx], op[idx], hi, lo)
-        parts.append((f_me, f_op, idx[f_node], [None] * len(f_node)))
-    fresh_set = set(fresh)
-    for i in range(len(nodes)):  # mid-turn: the scalar enumeration
-        if i not in fresh_set:
-            m = int(mover[i])
-            after = [t.afterstate for t in nodes[i].plays()]
-            rows = np.array([s.boards[m] + s.boards[1 - m] for s in after], dtype=np.int8).reshape(-1, 2, 26)
-            parts.append((rows[:, 0], rows[:, 1], np.full(len(after), i, dtype=np.int64), after))
-    if not parts:
-        empty = np.zeros((0, 26), dtype=np.int8)
-        return BoardAfterstates(game, empty, empty, np.zeros(0, np.int64), np.zeros(0, np.int64), {})
-    all_node = np.concatenate([pt[2] for pt in parts])
-    order = np.argsort(all_node, kind="stable")
-    states = [s for pt in parts for s in pt[3]]
-    made = {j: states[r] for j, r in enumerate(order.tolist()) if states[r] is not None}
-    all_me = np.concatenate([pt[0] for pt in parts])[order]
-    all_op = np.concatenate([pt[1] for pt in parts])[order]
-    return _distinct(game, all_me, all_op, all_node[order], mover, made)
+    mid_turn = sorted(set(range(len(nodes))) - set(fresh))
+    idx = np.array(fresh, dtype=np.int64)
+    hi = np.array([nodes[i].dice[0] for i in fresh], dtype=np.int64)
+    lo = np.array([nodes[i].dice[-1] for i in fresh], dtype=np.int64)
+    f_me, f_op, f_node = _turn_rows(me[idx], op[idx], hi, lo)
+    scalar = [(i, t.afterstate) for i in mid_turn for t in nodes[i].plays()]  # mid-turn: the scalar enumeration
+    made = [after for _, after in scalar]
+    made_node = np.array([i for i, _ in scalar], dtype=np.int64)
+    m_me, m_op = _boards(made, mover[made_node].tolist()) if made else (f_me[:0], f_op[:0])
+    all_node = np.concatenate([idx[f_node], made_node])
+    made_at = np.concatenate([np.full(len(f_node), -1), np.arange(len(made))])
+    order = np.argsort(all_node, kind="stable")  # each node's rows come from one of the two, in their order
+    all_me, all_op = np.concatenate([f_me, m_me])[order], np.concatenate([f_op, m_op])[order]
+    return _distinct(game, all_me, all_op, all_node[order], mover, made_at[order], made)
 
 
 def roll_batch(game: Backgammon, chance_nodes: Sequence[BackgammonState]) -> Rolled:
     """Each chance node's 21 rolls as decision nodes (in `chance_outcomes()` order) and all their afterstates."""
     n = len(chance_nodes)
+    roller = np.array([c._turn for c in chance_nodes], dtype=np.int64)
     outcomes = chance_nodes[0].chance_outcomes()  # the 21 regular rolls: the same at every node past the opening
     roll_hi = np.array([max(o // 6, o % 6) + 1 for o, _ in outcomes], dtype=np.int64)  # [21]
     roll_lo = np.array([min(o // 6, o % 6) + 1 for o, _ in outcomes], dtype=np.int64)  # [21]
-    roller = np.array([c._turn for c in chance_nodes], dtype=np.int64)
-    raw = bytes(chain.from_iterable(c.boards[c._turn] + c.boards[1 - c._turn] for c in chance_nodes))
-    both = np.frombuffer(raw, dtype=np.uint8).reshape(n, 2, 26).astype(np.int8)
     k = len(outcomes)
-    me, op = np.repeat(both[:, 0], k, axis=0), np.repeat(both[:, 1], k, axis=0)  # [21N, 26]
+    mine, theirs = _boards(chance_nodes, roller.tolist())
+    me, op = np.repeat(mine, k, axis=0), np.repeat(theirs, k, axis=0)  # [21N, 26]
     hi, lo = np.tile(roll_hi, n), np.tile(roll_lo, n)
     r_me, r_op, r_node = _turn_rows(me, op, hi, lo)
     player = np.repeat(roller, k)
-    batch = _distinct(game, r_me, r_op, r_node, player, {})
+    batch = _distinct(game, r_me, r_op, r_node, player)
     return Rolled(np.repeat(np.arange(n), k), np.tile([p for _, p in outcomes], n), player, batch)

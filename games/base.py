@@ -64,7 +64,8 @@ class Afterstates:
 
     def position_class(self) -> np.ndarray:
         """Each row's `Game.position_class`: [M] int."""
-        return np.array([self.state(j).game.position_class(self.state(j)) for j in range(len(self))], dtype=np.int64)
+        rows = [self.state(j) for j in range(len(self))]
+        return np.array([s.game.position_class(s) for s in rows], dtype=np.int64)
 
 
 class Rolled(NamedTuple):

@@ -96,13 +96,7 @@ def evaluate_batch(net: TDNetwork, head: Head, batch: Afterstates, mover: int) -
         return np.zeros(0, dtype=np.float32)
     encoder = net.encoder if net.encoder is not None else batch.state(0).game
     x = batch.observations(encoder, mover).reshape(len(batch), -1)
-    x = x[:, : net.sizes[0]] if x.shape[1] != net.sizes[0] else x
-    out = net.forward_np(x)[-1]
-    if net.race is not None:
-        is_race = batch.position_class() == 1
-        if is_race.any():
-            out = np.where(is_race[:, None], net.race.forward_np(x)[-1], out)
-    eq = head.equity(out)
+    eq = head.equity(outputs(_forward_encoded(net, x, batch.position_class)))
     exact = np.flatnonzero(batch.maybe_exact) if net.exact else ()
     _exact_rows(head, eq, batch.state, np.flatnonzero(batch.maybe_over), exact, mover)
     return eq
@@ -118,15 +112,25 @@ class RaceActs(NamedTuple):
 
 def forward(net: TDNetwork, states: Sequence[State], player: int) -> list[np.ndarray] | RaceActs:
     """Activations for states seen by `player`; with a race network and race positions among them, a RaceActs."""
-    x = encode(states, player, net.encoder)
+    classes = lambda: np.array([s.game.position_class(s) for s in states])  # noqa: E731
+    return _forward_encoded(net, encode(states, player, net.encoder), classes)
+
+
+def _forward_encoded(net: TDNetwork, x: np.ndarray, classes: Callable[[], np.ndarray]) -> list[np.ndarray] | RaceActs:
+    """`forward` on encoded rows x [N, D]; `classes()` gives each row's position class (asked only with a race net)."""
     x = x[:, : net.sizes[0]] if x.shape[1] != net.sizes[0] else x
     acts = net.forward_np(x)
     if net.race is None:
         return acts
-    is_race = np.array([s.game.position_class(s) == 1 for s in states])
+    is_race = classes() == 1
     if not is_race.any():
         return acts
     return RaceActs(acts, net.race.forward_np(x), is_race)
+
+
+def _node_best(eq: np.ndarray, node: np.ndarray) -> np.ndarray:
+    """The best equity [D] of each node of a batch whose rows [M] are grouped by node (every node has a row)."""
+    return np.maximum.reduceat(eq, np.flatnonzero(np.r_[True, node[1:] != node[:-1]]))
 
 
 def outputs(acts: list[np.ndarray] | RaceActs) -> np.ndarray:
@@ -176,7 +180,7 @@ def rolls_equity(net: TDNetwork, head: Head, chances: Sequence[tuple[float, Stat
     player = players.pop()
     batch = rolled.afterstates
     eq = evaluate_batch(net, head, batch, player)  # [M]
-    best = np.maximum.reduceat(eq, np.flatnonzero(np.r_[True, batch.node[1:] != batch.node[:-1]])).tolist()  # [D]
+    best = _node_best(eq, batch.node).tolist()  # [D]
     sign = 1.0 if player == mover else -1.0
     total = 0.0
     for owner, q, value in zip(rolled.owner.tolist(), rolled.prob.tolist(), best, strict=True):
@@ -218,9 +222,7 @@ def best_plays(net: TDNetwork, head: Head, nodes: Sequence[State]) -> list[tuple
     for player, idx in groups.items():
         batch = nodes[idx[0]].game.afterstate_batch([nodes[i] for i in idx])
         eq = evaluate_batch(net, head, batch, player)  # [M]
-        starts = np.flatnonzero(np.r_[True, batch.node[1:] != batch.node[:-1]])  # each node's first row
-        best = np.maximum.reduceat(eq, starts)[batch.node]  # [M] its node's best (every node has a row: PASS)
-        top = np.flatnonzero(eq >= best)
+        top = np.flatnonzero(eq >= _node_best(eq, batch.node)[batch.node])  # rows as good as their node's best
         _, first = np.unique(batch.node[top], return_index=True)  # the first best row of each node (argmax)
         for k, j in zip(idx, top[first].tolist(), strict=True):
             out[k] = (batch.state(j), float(eq[j]))

@@ -36,6 +36,10 @@ class NotationError(ValueError):
     """Move text that cannot be parsed in the game's notation."""
 
 
+class NoDecisionError(ValueError):
+    """A chance outcome that leads to no decision node where one was required (`Game.roll_batch`)."""
+
+
 class Afterstates:
     """Every distinct afterstate of a batch of decision nodes: row j was made at node `node[j]`.
 
@@ -224,13 +228,13 @@ class Game(ABC):
 
     def roll_batch(self, chance_nodes: Sequence[State]) -> Rolled:
         """Every chance outcome of each chance node as a decision node (in `chance_outcomes()` order), and all
-        their afterstates in one batch; each outcome must lead to a decision node (games may do it as arrays)."""
+        their afterstates in one batch; each outcome must lead to a decision node, else NoDecisionError (games may do it as arrays)."""
         owner, prob, decisions = [], [], []
         for i, c in enumerate(chance_nodes):
             for o, p in c.chance_outcomes():
                 d = c.apply(o)
                 if d.current_player not in (0, 1):
-                    raise ValueError(f"roll_batch: an outcome of {c!r} leads to no decision ({d!r})")
+                    raise NoDecisionError(f"roll_batch: an outcome of {c!r} leads to no decision ({d!r})")
                 owner.append(i)
                 prob.append(p)
                 decisions.append(d)

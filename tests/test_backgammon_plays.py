@@ -7,7 +7,7 @@ import pytest
 
 import games
 from games.backgammon import START_POSITION_ID
-from games.base import Afterstates
+from games.base import TERMINAL, Afterstates, NoDecisionError
 from games.testing import random_playout
 
 G = games.make("backgammon")
@@ -110,3 +110,15 @@ def test_roll_batch_gives_each_chance_nodes_21_rolls_and_their_plays_in_order():
     single = np.bincount(rolled.afterstates.node) == 1
     assert single.any()  # some rolls have one play only (forced, or PASS from the bar)
     assert G.roll_batch([G.initial_state()]).owner.tolist() == [0] * 30  # the opening roll: the generic batch
+
+
+def test_the_generic_roll_batch_refuses_an_outcome_that_is_no_decision():
+    class Ends:  # a chance node whose only outcome ends the game
+        def chance_outcomes(self):
+            return [("end", 1.0)]
+
+        def apply(self, outcome):
+            return type("Over", (), {"current_player": TERMINAL})()
+
+    with pytest.raises(NoDecisionError, match="leads to no decision"):
+        games.make("tictactoe").roll_batch([Ends()])

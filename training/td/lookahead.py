@@ -13,7 +13,7 @@ import numpy as np
 
 from games import TERMINAL, Game, State, Turn
 from games.agent import cube_action_named
-from games.base import Afterstates
+from games.base import Afterstates, NoDecisionError
 from training.td.heads import Head
 from training.td.network import TDNetwork
 
@@ -172,7 +172,7 @@ def rolls_equity(net: TDNetwork, head: Head, chances: Sequence[tuple[float, Stat
     try:
         rolled = chances[0][1].game.roll_batch([c for _, c in chances])
         players = set(rolled.player.tolist())
-    except ValueError:  # some outcome ends the game or leads to another chance node
+    except NoDecisionError:  # some outcome ends the game or leads to another chance node
         players = set()
     if len(players) != 1:  # or the outcomes go to different deciders: node by node, one pass per player
         nodes = [(p * q, c.apply(o)) for p, c in chances for o, q in c.chance_outcomes()]

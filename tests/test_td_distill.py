@@ -12,6 +12,7 @@ from games.backgammon import START_POSITION_ID
 from games.base import sample_outcome
 from training.td import BUILTIN, load_checkpoint
 from training.td.distill import (
+    _node_targets,
     centred_targets,
     choice_agreement,
     distill,
@@ -55,6 +56,17 @@ def test_lookahead_targets_give_the_1_ply_equity_of_the_search_on_self_play_posi
     want = [lookahead_equity(net, head, a, m) for a, m in positions]  # the 1-ply player's own recursion
     assert head.equity(targets) == pytest.approx(want, abs=1e-5)
     assert targets.min() >= -1e-6 and targets.max() <= 1 + 1e-6
+
+
+def test_targets_from_the_roll_batch_equal_the_node_by_node_ones_to_the_bit():
+    net, head = load_checkpoint(BUILTIN, HAND)[:2]
+    positions = sample_positions(HAND, net, head, 60, random.Random(5), exact=True, candidates=3, within=0.1)
+    batched = lookahead_targets(net, head, positions, exact=True)  # both movers in each batch of 16
+    node_by_node = np.zeros_like(batched)
+    net.exact = True  # as lookahead_targets sets it
+    for lo in range(0, len(positions), 16):
+        _node_targets(net, head, positions, list(range(lo, min(lo + 16, len(positions)))), True, node_by_node)
+    assert np.array_equal(batched, node_by_node)
 
 
 @pytest.mark.parametrize("optimizer, alpha", [("sgd", 0.05), ("adam", 0.003)])

@@ -22,15 +22,17 @@ import numpy as np
 import torch
 
 from games import Game, State
-from games.base import sample_outcome
+from games.base import NoDecisionError, sample_outcome
 from training.td.heads import Head
 from training.td.lookahead import (
     afterstates,
+    batch_values,
     best_index,
     encode,
     evaluate_afterstates,
     evaluate_states,
     game_over_payoff,
+    node_argmax,
     outputs,
     past_cube,
 )  # fmt: skip
@@ -130,33 +132,77 @@ def _reply_outputs(head: Head, reply: State, opponent: int, row: np.ndarray, exa
 def lookahead_targets(
     net: TDNetwork, head: Head, positions: Sequence[tuple[State, int]], exact: bool, batch: int = 16
 ) -> np.ndarray:
-    """The 1-ply values of afterstates, every output from its mover's view: [N, n] float32."""
+    """The 1-ply values of afterstates, every output from its mover's view: [N, n] float32.
+
+    Each `batch` of positions goes to the game's `roll_batch` per mover (every roll's replies in one pass, no
+    decision node made); where the game refuses (an outcome that is no decision), node by node.
+    """
     out = np.zeros((len(positions), head.n), dtype=np.float32)
     saved, net.exact = net.exact, exact
     try:
         for lo in range(0, len(positions), batch):
-            groups: dict[int, tuple[list[tuple[int, float, int, int]], list[State]]] = {}  # replier -> spans, states
-            for k, (after, mover) in enumerate(positions[lo : lo + batch], start=lo):
-                after = past_cube(after)
-                for outcome, p in after.chance_outcomes():
-                    node = after.apply(outcome)
-                    payoff = game_over_payoff(node, mover)
-                    if payoff is not None:
-                        out[k] += p * head.target(payoff)
-                        continue
-                    spans, states = groups.setdefault(node.current_player, ([], []))
-                    ts = afterstates(node)
-                    spans.append((k, p, len(states), len(states) + len(ts)))
-                    states.extend(t.afterstate for t in ts)
-            for replier, (spans, states) in groups.items():
-                eq, acts = evaluate_states(net, head, states, replier)  # one forward pass for every roll's replies
-                for k, p, a, b in spans:
-                    j = a + int(np.argmax(eq[a:b]))
-                    reply = _reply_outputs(head, states[j], replier, acts[-1][j], exact)
-                    out[k] += p * head.from_p0(head.to_p0(reply, replier), positions[k][1])
+            ks = range(lo, min(lo + batch, len(positions)))
+            by_mover: dict[int, list[int]] = {}
+            for k in ks:
+                by_mover.setdefault(positions[k][1], []).append(k)
+            for mover, group in by_mover.items():
+                if not _rolled_targets(net, head, positions, group, mover, exact, out):
+                    _node_targets(net, head, positions, group, exact, out)
     finally:
         net.exact = saved
     return out
+
+
+def _rolled_targets(
+    net: TDNetwork, head: Head, positions: Sequence[tuple[State, int]], group: list[int], mover: int, exact: bool,
+    out: np.ndarray,
+) -> bool:  # fmt: skip
+    """Add the group's targets to `out` from one roll batch of its afterstates; False (nothing added) where the
+    game refuses the batch or its outcomes go to more than one decider."""
+    chances = [past_cube(positions[k][0]) for k in group]
+    if not all(c.is_chance() for c in chances):
+        return False
+    try:
+        rolled = chances[0].game.roll_batch(chances)
+    except NoDecisionError:
+        return False
+    repliers = set(rolled.player.tolist())
+    if len(repliers) != 1:
+        return False
+    replier = repliers.pop()
+    eq, rows = batch_values(net, head, rolled.afterstates, replier)  # [M], [M, n]
+    best = node_argmax(eq, rolled.afterstates.node).tolist()  # [D]
+    for owner, p, j in zip(rolled.owner.tolist(), rolled.prob.tolist(), best, strict=True):
+        reply = _reply_outputs(head, rolled.afterstates.state(j), replier, rows[j], exact)
+        out[group[owner]] += p * head.from_p0(head.to_p0(reply, replier), mover)
+    return True
+
+
+def _node_targets(
+    net: TDNetwork, head: Head, positions: Sequence[tuple[State, int]], group: list[int], exact: bool,
+    out: np.ndarray,
+) -> None:  # fmt: skip
+    """Add the group's targets to `out` node by node: each outcome made, one forward pass per replier."""
+    groups: dict[int, tuple[list[tuple[int, float, int, int]], list[State]]] = {}  # replier -> spans, states
+    for k in group:
+        after, mover = positions[k]
+        after = past_cube(after)
+        for outcome, p in after.chance_outcomes():
+            node = after.apply(outcome)
+            payoff = game_over_payoff(node, mover)
+            if payoff is not None:
+                out[k] += p * head.target(payoff)
+                continue
+            spans, states = groups.setdefault(node.current_player, ([], []))
+            ts = afterstates(node)
+            spans.append((k, p, len(states), len(states) + len(ts)))
+            states.extend(t.afterstate for t in ts)
+    for replier, (spans, states) in groups.items():
+        eq, acts = evaluate_states(net, head, states, replier)  # one forward pass for every roll's replies
+        for k, p, a, b in spans:
+            j = a + int(np.argmax(eq[a:b]))
+            reply = _reply_outputs(head, states[j], replier, outputs(acts)[j], exact)
+            out[k] += p * head.from_p0(head.to_p0(reply, replier), positions[k][1])
 
 
 def encode_positions(net: TDNetwork, positions: Sequence[tuple[State, int]]) -> np.ndarray:

@@ -92,14 +92,21 @@ def _exact_rows(
 
 def evaluate_batch(net: TDNetwork, head: Head, batch: Afterstates, mover: int) -> np.ndarray:
     """Equity [M] for `mover` of every row of an afterstate batch `mover` has made (as `evaluate_states`)."""
+    return batch_values(net, head, batch, mover)[0]
+
+
+def batch_values(net: TDNetwork, head: Head, batch: Afterstates, mover: int) -> tuple[np.ndarray, np.ndarray]:
+    """(equity [M] for `mover`, the network's outputs [M, n]) of every row of an afterstate batch `mover` has
+    made; the equity exact at finished games and, with net.exact, where the game knows the value."""
     if len(batch) == 0:
-        return np.zeros(0, dtype=np.float32)
+        return np.zeros(0, dtype=np.float32), np.zeros((0, head.n), dtype=np.float32)
     encoder = net.encoder if net.encoder is not None else batch.state(0).game
     x = batch.observations(encoder, mover).reshape(len(batch), -1)
-    eq = head.equity(outputs(_forward_encoded(net, x, batch.position_class)))
+    out = outputs(_forward_encoded(net, x, batch.position_class))
+    eq = head.equity(out)
     exact = np.flatnonzero(batch.maybe_exact) if net.exact else ()
     _exact_rows(head, eq, batch.state, np.flatnonzero(batch.maybe_over), exact, mover)
-    return eq
+    return eq, out
 
 
 class RaceActs(NamedTuple):
@@ -131,6 +138,13 @@ def _forward_encoded(net: TDNetwork, x: np.ndarray, classes: Callable[[], np.nda
 def _node_best(eq: np.ndarray, node: np.ndarray) -> np.ndarray:
     """The best equity [D] of each node of a batch whose rows [M] are grouped by node (every node has a row)."""
     return np.maximum.reduceat(eq, np.flatnonzero(np.r_[True, node[1:] != node[:-1]]))
+
+
+def node_argmax(eq: np.ndarray, node: np.ndarray) -> np.ndarray:
+    """The first best row [D] of each node of a batch whose rows [M] are grouped by node (as np.argmax per node)."""
+    top = np.flatnonzero(eq >= _node_best(eq, node)[node])  # rows as good as their node's best
+    _, first = np.unique(node[top], return_index=True)
+    return top[first]
 
 
 def outputs(acts: list[np.ndarray] | RaceActs) -> np.ndarray:
@@ -222,9 +236,7 @@ def best_plays(net: TDNetwork, head: Head, nodes: Sequence[State]) -> list[tuple
     for player, idx in groups.items():
         batch = nodes[idx[0]].game.afterstate_batch([nodes[i] for i in idx])
         eq = evaluate_batch(net, head, batch, player)  # [M]
-        top = np.flatnonzero(eq >= _node_best(eq, batch.node)[batch.node])  # rows as good as their node's best
-        _, first = np.unique(batch.node[top], return_index=True)  # the first best row of each node (argmax)
-        for k, j in zip(idx, top[first].tolist(), strict=True):
+        for k, j in zip(idx, node_argmax(eq, batch.node).tolist(), strict=True):
             out[k] = (batch.state(j), float(eq[j]))
     return out  # type: ignore[return-value]
 

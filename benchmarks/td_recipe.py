@@ -275,7 +275,7 @@ def main() -> None:
         recipe = load_recipe(Path(args.recipe))
     except RecipeError as e:
         p.error(str(e))
-    run = Path(args.out)
+    run = Path(args.out).resolve()  # the steps run from the repository root
     if not args.plot_only:
         run.mkdir(parents=True, exist_ok=True)
         steps = Steps(run)

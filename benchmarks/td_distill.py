@@ -132,10 +132,13 @@ def main() -> None:
             )  # fmt: skip
             found = [q for t in turns for q in t]
             turn = turn_ids(turns)
+            t1 = time.perf_counter()
             targets = lookahead_targets(net, head, found, exact)
             x = encode_positions(net, found)
+            t2 = time.perf_counter()
             print(
-                f"{len(found)} positions of {len(turns)} turns sampled and valued in {time.perf_counter() - t0:.0f} s"
+                f"{len(found)} positions of {len(turns)} turns sampled and valued in {t2 - t0:.0f} s"
+                f" (sampled in {t1 - t0:.1f} s, valued in {t2 - t1:.1f} s)"
             )
             if args.save_targets:
                 tmp = Path(args.save_targets).with_suffix(".tmp.npz")

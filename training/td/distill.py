@@ -199,9 +199,10 @@ def _node_targets(
             states.extend(t.afterstate for t in ts)
     for replier, (spans, states) in groups.items():
         eq, acts = evaluate_states(net, head, states, replier)  # one forward pass for every roll's replies
+        rows = outputs(acts)  # [M, n]
         for k, p, a, b in spans:
             j = a + int(np.argmax(eq[a:b]))
-            reply = _reply_outputs(head, states[j], replier, outputs(acts)[j], exact)
+            reply = _reply_outputs(head, states[j], replier, rows[j], exact)
             out[k] += p * head.from_p0(head.to_p0(reply, replier), positions[k][1])
 
 

@@ -12,7 +12,8 @@ written network keeps its config, game count and play defaults; judge it with be
 for each α:epochs pair, shuffled by --fit-seed, writing OUT with "-aA-eE" before its suffix (RESULTS, issue 18:
 `--positions 20000 --seed 5 --fits 0.003:3,0.01:3,0.01:10,0.05:5,0.2:5`). --save-targets FILE.npz keeps the
 encoded positions and their targets; --load-targets FILE.npz ... fits those (several files are joined) instead
-of sampling, so two processes can value positions side by side and the fits be tried again.
+of sampling, so two processes can value positions side by side and the fits be tried again (--targets-only: write
+them and stop).
 
 --candidates K --within D: each self-play turn gives its K best afterstates at 0-ply within D of the best (the
 chosen one first), not only the chosen one: the alternatives a 0-ply move choice weighs and TD(λ) never learns
@@ -80,6 +81,9 @@ def main() -> None:
         "--save-targets", default=None, help="with --fits: write the encoded positions and targets here (.npz)"
     )
     p.add_argument(
+        "--targets-only", action="store_true", help="with --save-targets: stop once they are written (no fit)"
+    )
+    p.add_argument(
         "--load-targets", nargs="+", default=None, help="with --fits: fit these saved targets (.npz) instead"
     )
     p.add_argument(
@@ -97,6 +101,8 @@ def main() -> None:
         p.error(f"--batch {args.batch}: give a positive count")
     if not 0 <= args.holdout < 1:
         p.error(f"--holdout {args.holdout}: give a share in [0, 1)")
+    if args.targets_only and not args.save_targets:
+        p.error("--targets-only: give --save-targets FILE.npz, where the targets go")
     single_threaded()
     payload = checkpoints.load(args.init, kind=KIND)
     options = payload.get("game_options") or {}
@@ -104,8 +110,8 @@ def main() -> None:
     game = make_game(spec)
     net, head, cfg, payload = load_checkpoint(args.init, game)
     t0 = time.perf_counter()
-    if args.fits:
-        fits = parse_fits(args.fits)
+    if args.fits or args.targets_only:
+        fits = parse_fits(args.fits) if args.fits else []
         if fits is None:
             p.error(f"--fits {args.fits!r}: give ALPHA:EPOCHS pairs, comma-separated, e.g. 0.01:3,0.05:5")
         exact = not args.no_exact
@@ -144,6 +150,9 @@ def main() -> None:
                 tmp = Path(args.save_targets).with_suffix(".tmp.npz")
                 np.savez(tmp, x=x, targets=targets, turn=turn)
                 tmp.replace(args.save_targets)
+                if args.targets_only:
+                    print(f"wrote {args.save_targets}")
+                    return
         if args.centred:
             targets = centred_targets(outputs(net.forward_np(x)), targets, turn)
         cut = len(x) - int(args.holdout * len(x))

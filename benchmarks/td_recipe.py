@@ -154,7 +154,7 @@ def distill(recipe: dict[str, Any], run: Path, steps: Steps) -> Path:
     if missing:
         steps.run("targets", [
             [sys.executable, script, "--init", init, "--out", str(folder / f"sample-s{seed}.pt"), "--positions",
-             str(spec["positions"]), "--seed", str(seed), "--fits", "0.01:1", "--save-targets", str(t), *extra]
+             str(spec["positions"]), "--seed", str(seed), "--targets-only", "--save-targets", str(t), *extra]
             for seed, t in missing
         ])  # fmt: skip
     alpha, epochs = spec["fit"].split(":")

@@ -61,6 +61,9 @@ def test_the_recipe_runs_in_chunks_and_does_each_step_once(tmp_path, monkeypatch
     steps = json.loads((run / "recipe.json").read_text())
     assert set(steps) == {"train-1", "train-2", "targets", "fit", "final"}
     assert all(s["cpu_s"] > 0 for s in steps.values())
+    assert sorted(f.name for f in (run / "distill").iterdir()) == [
+        "distilled-a0.001-e1.pt", "targets-s1.npz", "targets-s2.npz"
+    ]  # fmt: skip
     _, _, _, payload = load_checkpoint(run / "td-recipe.pt", make_game("backgammon,features=extended"))
     assert payload["extra"]["play_defaults"] == {"ply": 0, "exact": True} and payload["step"] == 20
     final = json.loads((run / "final.json").read_text())

@@ -254,6 +254,33 @@ def test_one_ply_equity_on_backgammon_averages_the_21_rolls_of_the_best_reply():
         assert lookahead_equity(net, head, turn.afterstate, mover) == pytest.approx(expected, abs=1e-5)
 
 
+def test_single_decider_roll_batches_one_deciders_rolls_and_refuses_the_rest():
+    from training.td.lookahead import single_decider_roll
+
+    game = games.make("backgammon")
+    state = game.initial_state().apply(game.roll_outcome(6, 1, opening=True))
+    after = state.distinct_turns()[0].afterstate  # O to roll: every one of the 21 rolls is O's to play
+    rolled, player = single_decider_roll([after, after])
+    assert player == 1 - state.current_player
+    assert rolled.owner.tolist() == [0] * 21 + [1] * 21
+    assert single_decider_roll([game.initial_state()]) is None  # the opening roll: either player decides
+    assert single_decider_roll([state]) is None  # a decision node, no roll
+
+    class Ends:  # a chance node whose only outcome ends the game
+        game = TTT
+
+        def is_chance(self):
+            return True
+
+        def chance_outcomes(self):
+            return [("end", 1.0)]
+
+        def apply(self, outcome):
+            return type("Over", (), {"current_player": games.TERMINAL})()
+
+    assert single_decider_roll([Ends()]) is None
+
+
 def test_self_play_is_reproducible_from_the_seed():
     cfg = TDConfig(hidden=[10], epsilon=0.2, seed=4)
     weights = []

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from games import Game, State
-from games.base import NoDecisionError, sample_outcome
+from games.base import sample_outcome
 from training.td.heads import Head
 from training.td.lookahead import (
     afterstates,
@@ -35,6 +35,7 @@ from training.td.lookahead import (
     node_argmax,
     outputs,
     past_cube,
+    single_decider_roll,
 )  # fmt: skip
 from training.td.network import TDNetwork
 
@@ -157,19 +158,12 @@ def _rolled_targets(
     net: TDNetwork, head: Head, positions: Sequence[tuple[State, int]], group: list[int], mover: int, exact: bool,
     out: np.ndarray,
 ) -> bool:  # fmt: skip
-    """Add the group's targets to `out` from one roll batch of its afterstates; False (nothing added) where the
-    game refuses the batch or its outcomes go to more than one decider."""
-    chances = [past_cube(positions[k][0]) for k in group]
-    if not all(c.is_chance() for c in chances):
+    """Add the group's targets to `out` from one roll batch of its afterstates; False (nothing added) where it
+    has none (`single_decider_roll`)."""
+    single = single_decider_roll([past_cube(positions[k][0]) for k in group])
+    if single is None:
         return False
-    try:
-        rolled = chances[0].game.roll_batch(chances)
-    except NoDecisionError:
-        return False
-    repliers = set(rolled.player.tolist())
-    if len(repliers) != 1:
-        return False
-    replier = repliers.pop()
+    rolled, replier = single
     eq, rows = batch_values(net, head, rolled.afterstates, replier)  # [M], [M, n]
     best = node_argmax(eq, rolled.afterstates.node).tolist()  # [D]
     for owner, p, j in zip(rolled.owner.tolist(), rolled.prob.tolist(), best, strict=True):

@@ -13,7 +13,7 @@ import numpy as np
 
 from games import TERMINAL, Game, State, Turn
 from games.agent import cube_action_named
-from games.base import Afterstates, NoDecisionError
+from games.base import Afterstates, NoDecisionError, Rolled
 from training.td.heads import Head
 from training.td.network import TDNetwork
 
@@ -183,15 +183,11 @@ def rolls_equity(net: TDNetwork, head: Head, chances: Sequence[tuple[float, Stat
     The game's `roll_batch` gives every outcome's plays at once (backgammon: as boards, no decision node
     made); summed in the order `replies_equity` would sum the same nodes.
     """
-    try:
-        rolled = chances[0][1].game.roll_batch([c for _, c in chances])
-        players = set(rolled.player.tolist())
-    except NoDecisionError:  # some outcome ends the game or leads to another chance node
-        players = set()
-    if len(players) != 1:  # or the outcomes go to different deciders: node by node, one pass per player
+    single = single_decider_roll([c for _, c in chances])
+    if single is None:  # node by node, one pass per player
         nodes = [(p * q, c.apply(o)) for p, c in chances for o, q in c.chance_outcomes()]
         return replies_equity(net, head, nodes, mover)
-    player = players.pop()
+    rolled, player = single
     batch = rolled.afterstates
     eq = evaluate_batch(net, head, batch, player)  # [M]
     best = _node_best(eq, batch.node).tolist()  # [D]
@@ -200,6 +196,19 @@ def rolls_equity(net: TDNetwork, head: Head, chances: Sequence[tuple[float, Stat
     for owner, q, value in zip(rolled.owner.tolist(), rolled.prob.tolist(), best, strict=True):
         total += chances[owner][0] * q * (sign * value)
     return total
+
+
+def single_decider_roll(chance_nodes: Sequence[State]) -> tuple[Rolled, int] | None:
+    """The game's roll batch of the chance nodes and the one player deciding at every outcome; None where a node is
+    no chance node, some outcome ends the game or leads to another chance node, or the outcomes have two deciders."""
+    if not all(c.is_chance() for c in chance_nodes):
+        return None
+    try:
+        rolled = chance_nodes[0].game.roll_batch(chance_nodes)
+    except NoDecisionError:
+        return None
+    players = set(rolled.player.tolist())
+    return (rolled, players.pop()) if len(players) == 1 else None
 
 
 def replies_equity(net: TDNetwork, head: Head, nodes: Sequence[tuple[float, State]], mover: int) -> float:

@@ -61,7 +61,7 @@ def main() -> None:
     """Distil, print each round's loss and time, write --out."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--init", required=True, help="a td network (checkpoint or export)")
-    p.add_argument("--out", required=True, help="where to write the distilled network")
+    p.add_argument("--out", default=None, help="where to write the distilled network (not with --targets-only)")
     p.add_argument("--game", default=None, help="game spec (default: the network's own, e.g. backgammon,features=hand)")
     p.add_argument("--positions", type=int, default=20000)
     p.add_argument("--rounds", type=int, default=1)
@@ -103,6 +103,10 @@ def main() -> None:
         p.error(f"--holdout {args.holdout}: give a share in [0, 1)")
     if args.targets_only and not args.save_targets:
         p.error("--targets-only: give --save-targets FILE.npz, where the targets go")
+    if args.targets_only and args.load_targets:
+        p.error("--targets-only writes new targets; --load-targets reads saved ones: give one of them")
+    if not args.targets_only and not args.out:
+        p.error("give --out FILE.pt, where the distilled network goes (or --targets-only --save-targets FILE.npz)")
     single_threaded()
     payload = checkpoints.load(args.init, kind=KIND)
     options = payload.get("game_options") or {}

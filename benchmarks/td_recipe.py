@@ -153,7 +153,7 @@ def distill(recipe: dict[str, Any], run: Path, steps: Steps) -> Path:
     missing = [(seed, t) for seed, t in zip(spec["seeds"], targets, strict=True) if not t.exists()]
     if missing:
         steps.run("targets", [
-            [sys.executable, script, "--init", init, "--out", str(folder / f"sample-s{seed}.pt"), "--positions",
+            [sys.executable, script, "--init", init, "--positions",
              str(spec["positions"]), "--seed", str(seed), "--targets-only", "--save-targets", str(t), *extra]
             for seed, t in missing
         ])  # fmt: skip

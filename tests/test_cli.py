@@ -67,7 +67,8 @@ def test_help_lists_the_commands():
 @pytest.mark.parametrize(
     "argv",
     [
-        ["arena", "--game", "tictactoe", "--agents", "random", "mcts:sims=2000", "--games", "400", "--workers", "2"],
+        # Far longer than the 8 s the test waits (400 games at 2,000 simulations took 7 s on a fast day).
+        ["arena", "--game", "tictactoe", "--agents", "random", "mcts:sims=50000", "--games", "400", "--workers", "2"],
         ["train", "alphazero", "--game", "tictactoe", "--set", "selfplay.workers=2", "--set", "selfplay.games=4000"],
     ],
     ids=["arena", "train-alphazero"],

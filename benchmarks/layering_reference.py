@@ -4,9 +4,10 @@
     python benchmarks/layering_reference.py --compare A B      # compares two digests, names every difference
 
 Run through the CLI only (`python -m selfplay ...`), so the same script measures any commit:
-a fixed-seed arena gauntlet per game (moves, results and payoffs of every stored game), a
-2-iteration AlphaZero tic-tac-toe run (every checkpoint's tensors) and a 2,000-game TD
-tic-tac-toe run (the weights). Agent identities lose their checkpoint hash (a checkpoint holds
+a fixed-seed arena gauntlet per game with every shipped network in it (moves, results and payoffs
+of every stored game), a backgammon money session with the cube and a 5-point match, a
+2-iteration AlphaZero tic-tac-toe run (every checkpoint's tensors), a 2,000-game TD tic-tac-toe
+run and a 60-game TD backgammon run (the weights). Agent identities lose their checkpoint hash (a checkpoint holds
 the code's git revision, so its file bytes change with every commit while its tensors do not).
 """
 
@@ -22,11 +23,22 @@ import sys
 from pathlib import Path
 
 GAUNTLETS = {
-    "tictactoe": ["random", "minimax", "alphabeta:depth=2", "mcts:sims=50", "az:models/az-tictactoe.pt,sims=20"],
-    "checkers": ["random", "alphabeta:depth=2", "mcts:sims=50"],
+    "tictactoe": [
+        "random", "minimax", "alphabeta:depth=2", "mcts:sims=50", "az:models/az-tictactoe.pt,sims=20",
+        "dqn:models/dqn-tictactoe.pt", "ppo:models/ppo-tictactoe.pt",
+    ],
+    "checkers": [
+        "random", "alphabeta:depth=2", "mcts:sims=50", "az:models/az-checkers.pt,sims=20",
+        "dqn:models/dqn-checkers.pt", "ppo:models/ppo-checkers.pt",
+    ],
     "backgammon": ["random", "alphabeta:depth=2", "mcts:sims=50", "pubeval", "td:builtin"],
-}
+}  # fmt: skip
 GAMES_PER_PAIRING = {"tictactoe": 4, "checkers": 2, "backgammon": 2}
+# Cube play: a money session and a 5-point match between the shipped net at 0-ply and pubeval.
+CUBE_ARENAS = {
+    "money": ("backgammon,cube=money", ["td:builtin,ply=0", "pubeval", "random"], 4),
+    "match5": ("backgammon,match=5", ["td:builtin,ply=0", "pubeval"], 2),
+}
 
 
 def sh(*args: str) -> None:
@@ -80,6 +92,11 @@ def record(out: Path) -> dict:
         sh("arena", "--game", game, "--agents", *agents, "--games", str(GAMES_PER_PAIRING[game]), "--seed", "11",
            "--db", str(db), "--no-progress")  # fmt: skip
         digest[f"arena/{game}"] = db_digest(db)
+    for name, (game, agents, games) in CUBE_ARENAS.items():
+        db = out / f"arena-{name}.sqlite"
+        sh("arena", "--game", game, "--agents", *agents, "--games", str(games), "--seed", "11", "--db", str(db),
+           "--no-progress")  # fmt: skip
+        digest[f"arena/{name}"] = db_digest(db)
     az = out / "az-ttt"
     sh("train", "alphazero", "--game", "tictactoe", "--out", str(az), "--set", "iterations=2",
        "--set", "selfplay.games=40", "--set", "train.steps=20", "--no-progress")  # fmt: skip
@@ -92,6 +109,13 @@ def record(out: Path) -> dict:
        "--no-progress")  # fmt: skip
     for ckpt in sorted(td.rglob("*.pt")):
         digest[f"td/{ckpt.relative_to(td).as_posix()}"] = tensor_digest(ckpt)
+    tdb = out / "td-bg"
+    sh("train", "td", "--game", "backgammon,features=extended", "--config", "configs/td-backgammon.toml",
+       "--out", str(tdb), "--games", "60", "--eval-every", "60", "--eval-games", "2", "--set", 'eval_opponents=["pubeval"]',
+       "--db", str(out / "td-bg-arena.sqlite"), "--no-progress")  # fmt: skip
+    for ckpt in sorted(tdb.rglob("*.pt")):
+        digest[f"td-bg/{ckpt.relative_to(tdb).as_posix()}"] = tensor_digest(ckpt)
+    digest["td-bg/arena"] = db_digest(out / "td-bg-arena.sqlite")
     (out / "digest.json").write_text(json.dumps(digest, indent=1, sort_keys=True))
     return digest
 

@@ -11,7 +11,7 @@ import pytest
 import games
 from games.backgammon import START_POSITION_ID
 
-_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "td_move_error.py"
+_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "td_move_error.py"
 _spec = importlib.util.spec_from_file_location("td_move_error", _PATH)
 td_move_error = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(td_move_error)

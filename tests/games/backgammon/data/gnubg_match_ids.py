@@ -1,4 +1,4 @@
-"""Run inside GNU Backgammon (`gnubg -t -q -r -p THIS`) by tests/test_backgammon_matchid.py.
+"""Run inside GNU Backgammon (`gnubg -t -q -r -p THIS`) by tests/games/backgammon/test_matchid.py.
 
 Reads a JSON list of jobs from $SELFPLAY_JOBS; each job is a list of gnubg commands (e.g.
 "set gnubgid PID:MID", or "new match 7", "set score 2 5", "set turn 1", "double"). After each

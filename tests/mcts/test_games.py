@@ -1,7 +1,7 @@
 """MCTS on the real engines: a checkers multi-jump, backgammon's forced choices; no game special-cased."""
 
 import pytest
-from mcts_testgames import check_visit_invariants
+from tests.mcts.testgames import check_visit_invariants
 
 import games
 from games import turns
@@ -100,7 +100,7 @@ def test_backgammon_race_value_before_the_roll_matches_expectiminimax():
     exact = MinimaxAgent().value(state)  # payoff units, player 0's view
     result = search(state, RolloutEvaluator(seed=0), MCTSConfig(num_simulations=10000), seed=0)
     # Leaves are scored by random playouts, so the mean converges slowly; 0.1 of a [-3, 3] range.
-    # (The sharp chance test is the dice game in test_mcts.py.)
+    # (The sharp chance test is the dice game in tests/mcts/test_search.py.)
     assert abs(result.value * game.max_payoff - exact) < 0.1
     check_visit_invariants(result.tree.root)
 

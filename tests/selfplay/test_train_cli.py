@@ -173,7 +173,7 @@ def test_td_init_forks_a_new_run_from_a_network_with_its_config_and_game_count(t
 def test_td_init_onto_an_extended_observation_keeps_a_hand_networks_values(tmp_path, capsys):
     from training.td import load_checkpoint
 
-    hand_net = Path(__file__).resolve().parents[1] / "models" / "td-hand-325k.pt"  # shipped until 2026-12-24
+    hand_net = Path(__file__).resolve().parents[2] / "models" / "td-hand-325k.pt"  # shipped until 2026-12-24
     from training.td.lookahead import evaluate_states
 
     out = tmp_path / "ext"
@@ -199,7 +199,7 @@ def test_td_ensemble_of_a_hand_and_an_extended_network_averages_their_logits(tmp
     from training.td import load_checkpoint
     from training.td.lookahead import forward, outputs
 
-    hand_net = Path(__file__).resolve().parents[1] / "models" / "td-hand-325k.pt"  # shipped until 2026-12-24
+    hand_net = Path(__file__).resolve().parents[2] / "models" / "td-hand-325k.pt"  # shipped until 2026-12-24
 
     ext = games.make("backgammon", features="extended")
     fork = tmp_path / "ext"

@@ -17,7 +17,7 @@ from selfplay.cli import main
 from selfplay.play import PlaySession, Seat, build_session, match_outcome
 
 # A fixed committed network for the traced match below, so shipping a new td:builtin leaves the trace valid.
-TD_225K = Path(__file__).resolve().parents[1] / "models" / "td-gnubg-225k.pt"
+TD_225K = Path(__file__).resolve().parents[2] / "models" / "td-gnubg-225k.pt"
 
 
 def session(lines, opponent="minimax", you="first", game="tictactoe", seed=1, **kw):

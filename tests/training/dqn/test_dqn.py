@@ -326,6 +326,6 @@ def test_the_committed_network_plays_a_minimax_optimal_move_in_95_percent_of_pos
     from training.deeprl import greedy_actions, optimal_fraction
     from training.dqn import load_qnet
 
-    net = load_qnet(Path(__file__).resolve().parents[1] / "models" / "dqn-tictactoe.pt", TTT)
+    net = load_qnet(Path(__file__).resolve().parents[3] / "models" / "dqn-tictactoe.pt", TTT)
     fraction, positions = optimal_fraction(TTT, lambda states: greedy_actions(net, states))
     assert positions == 4520 and fraction >= 0.95

@@ -1,7 +1,7 @@
 """search_batch and SearchQueue: one evaluator call per round, results equal to sequential search, virtual loss."""
 
 import pytest
-from mcts_testgames import DiceGame, HashEvaluator, check_visit_invariants
+from tests.mcts.testgames import DiceGame, HashEvaluator, check_visit_invariants
 
 import games
 from games import apply_all

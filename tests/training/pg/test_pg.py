@@ -165,6 +165,6 @@ def test_the_committed_ppo_network_plays_a_minimax_optimal_move_in_95_percent_of
     from training.deeprl import greedy_actions, optimal_fraction
     from training.pg import load_net
 
-    net = load_net(Path(__file__).resolve().parents[1] / "models" / "ppo-tictactoe.pt", TTT, "ppo")
+    net = load_net(Path(__file__).resolve().parents[3] / "models" / "ppo-tictactoe.pt", TTT, "ppo")
     fraction, positions = optimal_fraction(TTT, lambda states: greedy_actions(net, states))
     assert positions == 4520 and fraction >= 0.95

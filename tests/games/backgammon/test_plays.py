@@ -11,7 +11,7 @@ from games.base import TERMINAL, Afterstates, NoDecisionError
 from games.testing import random_playout
 
 G = games.make("backgammon")
-# gnubg's distinct-play counts from the standard start, per roll (as tests/test_backgammon.py pins them)
+# gnubg's distinct-play counts from the standard start, per roll (as tests/games/backgammon/test_rules.py pins them)
 START_COUNTS = {
     "11": 42, "12": 15, "13": 16, "14": 14, "15": 8, "16": 10, "22": 75, "23": 17, "24": 18, "25": 8, "26": 14,
     "33": 73, "34": 17, "35": 9, "36": 14, "44": 52, "45": 9, "46": 14, "55": 4, "56": 7, "66": 11,

@@ -301,7 +301,7 @@ def test_a_killed_local_worker_is_a_one_line_error_not_a_hang():
 
 # --- a dead head node: one line, the run folder intact, --resume finishes the run ---------------------
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 RAY_CLI = Path(sys.executable).with_name("ray")
 HEAD_SETS = [*AZ_SETS[1:], "iterations=3", "selfplay.workers=2", "eval.workers=1", "train.buffer_size=100000"]
 

@@ -9,7 +9,7 @@ import pytest
 
 from mcts import MCTSConfig, search
 from mcts import gumbel as gb
-from tests.mcts_testgames import WIN_PROBS, BanditGame
+from tests.mcts.testgames import WIN_PROBS, BanditGame
 
 BANDIT = BanditGame()
 

@@ -13,7 +13,7 @@ from games.spec import make_game
 from training.td import load_checkpoint
 from training.td.agent import parse_play_defaults
 
-_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "td_recipe.py"
+_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "td_recipe.py"
 _spec = importlib.util.spec_from_file_location("td_recipe", _PATH)
 td_recipe = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(td_recipe)

@@ -4,7 +4,7 @@ import subprocess
 import sys
 
 import pytest
-from mcts_testgames import (
+from tests.mcts.testgames import (
     DIE1,
     DiceGame,
     HashEvaluator,

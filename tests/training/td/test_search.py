@@ -14,7 +14,7 @@ from training.td.lookahead import afterstates, evaluate_states, game_over_payoff
 from training.td.search import MoveFilter, search_equities, survivors, two_ply
 
 BG = games.make("backgammon")
-TD_75K = Path(__file__).resolve().parents[1] / "models" / "td-gnubg-75k.pt"  # a checkpoint without play defaults
+TD_75K = Path(__file__).resolve().parents[3] / "models" / "td-gnubg-75k.pt"  # a checkpoint without play defaults
 
 
 def test_survivors_keep_at_most_top_within_the_margin_best_first():

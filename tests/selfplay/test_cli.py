@@ -121,7 +121,7 @@ def test_arena_with_plot_prints_the_table_once_and_make_demo_uses_it(tmp_path, c
     assert main([*argv, "--plot", str(png), "--no-progress"]) == 0
     out = capsys.readouterr().out
     assert out.count("anchor: random = 0 Elo") == 1 and png.read_bytes()[:4] == b"\x89PNG"
-    demo = Path(__file__).resolve().parents[1].joinpath("Makefile").read_text().split("\ndemo:")[1].split("\n\n")[0]
+    demo = Path(__file__).resolve().parents[2].joinpath("Makefile").read_text().split("\ndemo:")[1].split("\n\n")[0]
     assert "--plot" in demo and "selfplay ratings" not in demo
 
 

@@ -1,6 +1,6 @@
 """gnubg Match IDs: the bit layout, and round trips against GNU Backgammon 1.07 itself, field by field.
 
-The gnubg tests drive gnubg's embedded Python (tests/data/gnubg_match_ids.py): it either sets our
+The gnubg tests drive gnubg's embedded Python (tests/games/backgammon/data/gnubg_match_ids.py): it either sets our
 combined 'POSITIONID:MATCHID' (ours -> gnubg) or builds a position by gnubg's own commands (new
 match, set score, set crawford, set turn, set board, set cube, set dice, double, move, drop) and
 reports gnubg's ID and its reading of every field (gnubg -> ours).

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from games.base import (
@@ -18,10 +19,11 @@ from games.base import (
 )
 from games.registry import load
 
-# One line per game: name -> "module:GameClass" (imported only when the game is made).
+# One line per game: name -> "package:factory", a Game class or a function of the game's options that
+# returns a Game (imported only when the game is made; the factory's keyword parameters are its options).
 _REGISTRY: dict[str, str] = {
     "tictactoe": "games.tictactoe:TicTacToe",
-    "backgammon": "games.backgammon:Backgammon",
+    "backgammon": "games.backgammon:make_backgammon",
     "checkers": "games.checkers:Checkers",
 }
 
@@ -46,8 +48,8 @@ def names() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def game_class(name: str) -> type[Game]:
-    """The Game class registered under `name`."""
+def game_factory(name: str) -> Callable[..., Game]:
+    """The callable registered under `name` (a Game class or a factory function) that builds it from its options."""
     return load(_REGISTRY, name, "unknown game", "known games")
 
 
@@ -56,8 +58,8 @@ def make(name: str, **options: Any) -> Game:
 
     The game declares them, resolved, as `game.options`: `make(game.name, **game.options)` rebuilds it.
     """
-    cls = game_class(name)
+    factory = game_factory(name)
     try:
-        return cls(**options)
+        return factory(**options)
     except TypeError as e:
         raise ValueError(f"bad options for game {name!r}: {e}") from None

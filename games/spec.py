@@ -34,13 +34,13 @@ def option_types(name: str) -> dict[str, tuple[type | None, bool, Any]]:
 
     The type is None for an option the game converts itself (annotated `object`/`Any`).
     """
-    cls = games.game_class(name)
+    factory = games.game_factory(name)
     try:
-        hints = typing.get_type_hints(cls.__init__)
+        hints = typing.get_type_hints(factory.__init__ if isinstance(factory, type) else factory)
     except Exception:  # an annotation that does not resolve: fall back to the defaults' types
         hints = {}
     out: dict[str, tuple[type | None, bool, Any]] = {}
-    for p in list(inspect.signature(cls.__init__).parameters.values())[1:]:
+    for p in inspect.signature(factory).parameters.values():
         if p.kind not in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
             continue
         default = None if p.default is p.empty else p.default

@@ -20,9 +20,9 @@ from games.registry import load
 
 # One line per game: name -> "module:Class" (imported only when made).
 _REGISTRY: dict[str, str] = {
-    "tictactoe": "games.batched.tictactoe:BatchedTicTacToe",
-    "checkers": "games.batched.checkers:BatchedCheckers",
-    "backgammon": "games.batched.backgammon:BatchedBackgammon",
+    "tictactoe": "games.tictactoe.batched:BatchedTicTacToe",
+    "checkers": "games.checkers.batched:BatchedCheckers",
+    "backgammon": "games.backgammon.batched:BatchedBackgammon",
 }
 
 

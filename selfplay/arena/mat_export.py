@@ -12,9 +12,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from games.backgammon.mat import MatGame, mat_text
 from games.spec import make_game
 from selfplay.arena.export import complete_turns
-from selfplay.arena.mat import MatGame, mat_text
 from training.run import atomic_write
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from games import backgammon_bearoff as bo
+from games.backgammon import bearoff as bo
 from games.backgammon import encode_position_id
 
 BEAROFFDUMP = Path("/usr/games/bearoffdump")

@@ -9,7 +9,7 @@ import pytest
 import games
 from games import IllegalActionError, NotationError
 from games.backgammon import BEAVER, DOUBLE, DROP, PASS, ROLL, TAKE, action_id, split_games
-from games.backgammon_cube import CUBE_LIMIT, CubeState, GameResult
+from games.backgammon.cube import CUBE_LIMIT, CubeState, GameResult
 from games.testing import check_game, random_playout
 
 MONEY = games.make("backgammon", cube="money")

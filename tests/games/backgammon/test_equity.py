@@ -1,4 +1,4 @@
-"""games.backgammon_equity against textbook cube theory and the published Kazaross-XG2 table.
+"""games.backgammon.equity against textbook cube theory and the published Kazaross-XG2 table.
 
 Sources: Rick Janowski, "Take-Points in Money Games" (1993) for the money formulas; the
 last-roll rules (double above 50 %, take with 25 %) follow from a dead cube without gammons;
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from games.backgammon_equity import (
+from games.backgammon.equity import (
     DOUBLE_DROP,
     DOUBLE_TAKE,
     NO_DOUBLE,
@@ -146,7 +146,7 @@ def test_met_entries_are_the_published_kazaross_xg2_table():
 def test_met_file_matches_gnubgs_xml():
     import benchmarks.cube_met_convert as convert  # noqa: PLC0415
 
-    ours = json.loads(Path("games/data/met-kazaross-xg2.json").read_text())
+    ours = json.loads(Path("games/backgammon/data/met-kazaross-xg2.json").read_text())
     theirs = convert.convert(MET_XML)
     assert ours["pre"] == theirs["pre"] and ours["post"] == theirs["post"]
 

@@ -1,4 +1,4 @@
-"""Backgammon hand features (games/backgammon_features.py): the shot table, hand-drawn positions, the engine as oracle."""
+"""Backgammon hand features (games/backgammon/features.py): the shot table, hand-drawn positions, the engine as oracle."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import games
-from games.backgammon_features import (
+from games.backgammon.features import (
     ESCAPES,
     EXTENDED_NAMES,
     EXTENDED_SIDE_NAMES,

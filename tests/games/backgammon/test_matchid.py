@@ -18,7 +18,7 @@ import pytest
 import games
 from games import NotationError
 from games.backgammon import DOUBLE, DROP, ROLL, action_id
-from games.backgammon_cube import (
+from games.backgammon.cube import (
     GAME_DROP,
     GAME_NONE,
     GAME_OVER,

@@ -1,4 +1,4 @@
-"""Batched afterstates (games/backgammon_plays.py) against the scalar `plays()` the gnubg oracle checks."""
+"""Batched afterstates (games/backgammon/plays.py) against the scalar `plays()` the gnubg oracle checks."""
 
 from __future__ import annotations
 

@@ -2,9 +2,11 @@
 
 import pytest
 
-from games import checkers_pdn as pdn
-from games.checkers import Checkers
+import games
+from games.checkers import Checkers, pdn
 from games.testing import random_playout
+
+PDN_GAME = games.make("checkers")  # the game whose records pdn reads and writes
 
 GAME = Checkers()
 
@@ -36,7 +38,7 @@ over two lines} 2. 8-11 22-17 3. 9-13 17-14 4. 10x17 21x14 ( 4... 19x10 ) 5. 6-1
 def test_reading_a_standard_file(tmp_path):
     path = tmp_path / "sample.pdn"
     path.write_text(SAMPLE)
-    first, second = pdn.read(path)
+    first, second = pdn.read(path, PDN_GAME)
     assert first.tags["Black"] == "Alpha" and first.result == "0-1"
     assert first.moves == ["11-15", "23-19", "8-11", "22-17", "9-13", "17-14", "10x17", "21x14", "6-10", "25-21"]
     assert first.final_state().to_fen() == "B:W14,19,21,24,26,27,28,29,30,31,32:B1,2,3,4,5,7,10,11,12,13,15"
@@ -47,14 +49,14 @@ def test_round_trip_of_random_games_including_a_set_up_start(tmp_path):
     records = []
     for seed in range(6):
         _, actions = random_playout(GAME, seed)
-        records.append(pdn.PdnGame.from_actions(actions, Black="random", White="random", Round=str(seed)))
+        records.append(pdn.PdnGame.from_actions(PDN_GAME, actions, Black="random", White="random", Round=str(seed)))
     start = GAME.from_fen("W:W18,19,26,27,K5:B15,K32")
-    records.append(pdn.PdnGame.from_actions([start.legal_actions()[0]], start=start))
+    records.append(pdn.PdnGame.from_actions(PDN_GAME, [start.legal_actions()[0]], start=start))
     path = tmp_path / "games.pdn"
     pdn.write(records, path)
     text = path.read_text()
     assert '[GameType "21"]' in text and '[FEN "W:WK5,18,19,26,27:B15,K32"]' in text
-    back = pdn.read(path)
+    back = pdn.read(path, PDN_GAME)
     assert len(back) == len(records)
     for original, read in zip(records, back, strict=True):
         assert read.moves == original.moves and read.result == original.result
@@ -66,7 +68,7 @@ def test_round_trip_of_random_games_including_a_set_up_start(tmp_path):
 
 def test_from_actions_writes_multi_jumps_as_full_paths():
     s = GAME.from_fen("B:W10,18,19,32:B6")
-    record = pdn.PdnGame.from_actions(s.parse_move("6x15x24"), start=s)
+    record = pdn.PdnGame.from_actions(PDN_GAME, s.parse_move("6x15x24"), start=s)
     assert record.moves == ["6x15x24"]
     assert "1. 6x15x24 *" in pdn.writes([record])
 
@@ -88,19 +90,19 @@ def test_malformed_pdn_names_the_line_and_the_problem(tmp_path, text, line, prob
     path = tmp_path / "bad.pdn"
     path.write_text(text)
     with pytest.raises(ValueError, match=rf"bad\.pdn line {line}: .*{problem}"):
-        pdn.read(path)
+        pdn.read(path, PDN_GAME)
 
 
 def test_a_capture_written_with_a_dash_is_read():
     text = '[Event "x"]\n[SetUp "1"]\n[FEN "B:W10,18,32:B6"]\n\n1. 6-22 *\n'
-    (game,) = pdn.reads(text)
+    (game,) = pdn.reads(text, PDN_GAME)
     assert game.moves == ["6-22"] and len(game.actions()) == 2
 
 
 def test_a_jump_that_stops_halfway_is_an_error():
     text = '[Event "x"]\n[SetUp "1"]\n[FEN "B:W10,18,32:B6"]\n\n1. 6x15 *\n'
     with pytest.raises(ValueError, match="line 5: .*middle of a multi-jump"):
-        pdn.reads(text, source="half.pdn")
+        pdn.reads(text, PDN_GAME, source="half.pdn")
 
 
 # --- results: the left score is the first mover's (Black in English draughts) ---------------
@@ -108,7 +110,7 @@ def test_a_jump_that_stops_halfway_is_an_error():
 
 def one_game(result_tag, terminator="*", extra=""):
     tag = f'[Result "{result_tag}"]\n' if result_tag is not None else ""
-    (game,) = pdn.reads(f'[Event "x"]\n{tag}{extra}\n1. 11-15 23-19 {terminator}\n')
+    (game,) = pdn.reads(f'[Event "x"]\n{tag}{extra}\n1. 11-15 23-19 {terminator}\n', PDN_GAME)
     return game
 
 
@@ -142,20 +144,20 @@ def test_the_result_tag_wins_over_a_disagreeing_terminator():
 def test_a_game_type_where_white_moves_first_is_refused_in_one_line(game_type):
     text = f'[Event "x"]\n[GameType "{game_type}"]\n[Result "1-0"]\n\n1. 11-15 *\n'
     with pytest.raises(ValueError, match=rf"line 2: GameType '{game_type}' has White moving first") as err:
-        pdn.reads(text)
+        pdn.reads(text, PDN_GAME)
     assert "\n" not in str(err.value)
 
 
 def test_a_black_first_game_type_other_than_english_is_refused():
     with pytest.raises(ValueError, match=r"line 2: GameType '23' is not 21"):
-        pdn.reads('[Event "x"]\n[GameType "23"]\n\n1. 11-15 *\n')
+        pdn.reads('[Event "x"]\n[GameType "23"]\n\n1. 11-15 *\n', PDN_GAME)
 
 
 def test_writing_a_black_win_gives_1_0_and_game_type_21():
     _, actions = random_playout(GAME, 0)
-    record = pdn.PdnGame.from_actions(actions)
+    record = pdn.PdnGame.from_actions(PDN_GAME, actions)
     text = pdn.writes([record])
     assert '[GameType "21"]' in text
     final = record.final_state()
     expected = {0: "1-0", 1: "0-1", -1: "1/2-1/2"}[final.winner()]
-    assert f'[Result "{expected}"]' in text and pdn.reads(text)[0].winner() == final.winner()
+    assert f'[Result "{expected}"]' in text and pdn.reads(text, PDN_GAME)[0].winner() == final.winner()

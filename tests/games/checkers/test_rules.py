@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 
 import games
-from games import IllegalActionError, NotationError, checkers_pdn
+from games import IllegalActionError, NotationError
 from games.base import generic_perft
-from games.checkers import NO_PROGRESS_LIMIT, Checkers, ballots, opening_actions, openings, replay
+from games.checkers import NO_PROGRESS_LIMIT, Checkers, ballots, opening_actions, openings, pdn, replay
 from games.testing import check_game, random_playout
+
+PDN_GAME = games.make("checkers")  # the game whose records pdn reads and writes
 
 GAME = Checkers()
 
@@ -379,7 +381,7 @@ def test_position_record_and_opening_hooks():
         GAME.parse_position("junk")
     start = fen("B:W10,18,19,32:B6")
     text = GAME.record_text(start.parse_move("6x15x24"), start=start, tags={"Black": "me", "White": "you"})
-    (record,) = checkers_pdn.reads(text)
+    (record,) = pdn.reads(text, PDN_GAME)
     assert record.moves == ["6x15x24"] and record.tags["Black"] == "me" and record.tags["FEN"] == start.to_fen()
     book = GAME.opening_book()
     assert len(book) == 156 and book[0] == (32, 44, 17)  # ballot 1: 9-13 21-17 5-9
@@ -447,7 +449,7 @@ def test_a_jump_that_stops_early_must_continue():
     assert refusal(s, "15x22x29") == "15x22x29 is not a move: no White piece on 25 to jump"
     pdn = '[GameType "21"]\n[SetUp "1"]\n[FEN "B:W18,26,32:B12,15"]\n\n1. 15x22 *\n'
     with pytest.raises(ValueError, match=r"line 5: .*it must continue: 15x22x31$"):
-        checkers_pdn.reads(pdn)
+        pdn.reads(pdn, PDN_GAME)
 
 
 def test_a_jump_over_nothing_backwards_or_past_its_end_is_refused_in_words():

@@ -6,10 +6,12 @@ import sys
 from types import SimpleNamespace
 
 import games
-from games import checkers_pdn as pdn
 from games.base import split_turns
+from games.checkers import pdn
 from games.testing import random_playout
 from selfplay.arena.export import export_records, record_tags
+
+PDN_GAME = games.make("checkers")  # the game whose records pdn reads and writes
 
 GAME = games.make("checkers")
 
@@ -50,12 +52,12 @@ def test_an_arena_record_becomes_a_pdn_game(tmp_path):
     text = GAME.record_text(record.actions, tags=record_tags(GAME, record))
     assert '[Black "alphabeta:depth=4"]' in text and '[Date "2026.12.12"]' in text
     assert '[Round "?"]' in text and text.rstrip().endswith(record.result)
-    assert pdn.reads(text)[0].actions() == record.actions
+    assert pdn.reads(text, PDN_GAME)[0].actions() == record.actions
     # a forfeit inside a multi-jump: the complete turns are kept, the forfeit is tagged
     broken, kept, n_turns = forfeited_in_a_jump()
     path = tmp_path / "broken.pdn"
     assert export_records(GAME, [broken], path) == 1
-    (back,) = pdn.read(path)
+    (back,) = pdn.read(path, PDN_GAME)
     assert back.actions() == kept and len(back.moves) == n_turns
     assert back.tags["Termination"] == "forfeit: illegal move" and back.result == "1-0"
 
@@ -77,6 +79,6 @@ def test_the_exported_file_is_the_one_written_before_the_layering_step(tmp_path)
 
 
 def test_checkers_does_not_import_its_pdn_module():
-    code = "import sys, games.checkers; print('games.checkers_pdn' in sys.modules)"
+    code = "import sys, games.checkers; print('games.checkers.pdn' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -1,6 +1,6 @@
 """PDN 3.0 as text, without any game's rules: tag sections, movetext tokens and their layout.
 
-`games.checkers` writes its records with `game_text`; `games.checkers_pdn` reads and writes
+`games.checkers` writes its records with `game_text`; `games.checkers.pdn` reads and writes
 whole files on top of it, replaying the moves in the checkers engine. Nothing here imports a game.
 """
 

@@ -26,8 +26,8 @@ import numpy as np
 
 from games.base import TERMINAL, State
 from games.batched.base import BatchedGame, popcount, put, select_bit
-from games.checkers import NO_PROGRESS_LIMIT, Checkers, CheckersState
-from games.checkers_geometry import BIT_OF_SQUARE, CROWN, DIRECTION_SHIFT, SQUARE_OF_BIT, VALID, square_row_col
+from games.checkers.game import NO_PROGRESS_LIMIT, Checkers, CheckersState
+from games.checkers.geometry import BIT_OF_SQUARE, CROWN, DIRECTION_SHIFT, SQUARE_OF_BIT, VALID, square_row_col
 
 U = np.uint64
 HIST = NO_PROGRESS_LIMIT + 1  # entries a row can hold: the 81st ends the game

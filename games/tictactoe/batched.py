@@ -12,7 +12,7 @@ import numpy as np
 
 from games.base import TERMINAL, State
 from games.batched.base import BatchedGame, put
-from games.tictactoe import FULL, LINES, TicTacToe, TicTacToeState
+from games.tictactoe.game import FULL, LINES, TicTacToe, TicTacToeState
 
 _MASKS = np.arange(512)
 _WINS = np.array([any(all(m >> i & 1 for i in line) for line in LINES) for m in range(512)])  # [512]

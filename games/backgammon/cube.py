@@ -22,7 +22,7 @@ play is one game: `returns()` are the points won. `split_games(start, actions)` 
 into its games.
 
 Match ID (gnubg 1.07's 12-character key; our player i is gnubg's player i): `state.match_id()`,
-`game.from_ids(pid, mid)`; the bit layout and codec are in `games.backgammon_matchid`.
+`game.from_ids(pid, mid)`; the bit layout and codec are in `games.backgammon.matchid`.
 """
 
 from __future__ import annotations
@@ -33,28 +33,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from games.backgammon import (
-    BEAVER,
-    CUBE_WORDS,
-    DOUBLE,
-    DROP,
-    LETTERS,
-    NUM_CUBE_ACTIONS,
-    RECORD_LINE,
-    ROLL,
-    START,
-    START_POSITION_ID,
-    TAKE,
-    Backgammon,
-    BackgammonState,
-    check_scoring,
-    decode_position_id,
-    encode_position_id,
-    read_play_line,
-    record_play_line,
-    split_games,
-)
-from games.backgammon_matchid import (
+from games.backgammon.game import Backgammon
+from games.backgammon.matchid import (
     CUBE_LIMIT,
     GAME_DROP,
     GAME_NONE,
@@ -65,6 +45,20 @@ from games.backgammon_matchid import (
     MatchIdFields,
     decode_match_id,
     encode_match_id,
+)
+from games.backgammon.state import (
+    LETTERS,
+    NUM_ACTIONS,
+    RECORD_LINE,
+    START,
+    START_POSITION_ID,
+    BackgammonState,
+    check_scoring,
+    decode_position_id,
+    encode_position_id,
+    read_play_line,
+    record_play_line,
+    split_games,
 )
 from games.base import (
     CHANCE,
@@ -78,6 +72,14 @@ from games.base import (
     split_turns,
 )
 
+# Cube decisions, after the checker-play ids (NUM_ACTIONS = 151); ROLL = "no double".
+ROLL = NUM_ACTIONS
+DOUBLE = NUM_ACTIONS + 1
+TAKE = NUM_ACTIONS + 2
+DROP = NUM_ACTIONS + 3
+BEAVER = NUM_ACTIONS + 4
+NUM_CUBE_ACTIONS = NUM_ACTIONS + 5
+CUBE_WORDS = {ROLL: "roll", DOUBLE: "double", TAKE: "take", DROP: "drop", BEAVER: "beaver"}
 OBSERVATION_SIZE = 211
 AWAY_SCALE = 25  # away-scores in the observation: min(away, 25) / 25
 

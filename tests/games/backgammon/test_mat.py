@@ -8,8 +8,8 @@ import pytest
 
 from games.agent import Agent
 from games.backgammon import Backgammon
+from games.backgammon.mat import MatGame, mat_text, play_text
 from games.spec import make_game
-from selfplay.arena.mat import MatGame, mat_text, play_text
 from selfplay.cli import main
 from selfplay.gnubg import find_gnubg
 from tests.gnubg_testing import needs_gnubg
@@ -168,7 +168,7 @@ def _lines(text):
 
 @needs_gnubg
 def test_our_writer_reproduces_a_match_gnubg_played_and_exported_itself(tmp_path):
-    from selfplay.arena.mat import read_mat
+    from games.backgammon.mat import read_mat
 
     # gnubg 0-ply against itself, a 7-point match from seed 11 (2 games: a double, a drop, a redouble, a gammon)
     theirs = _gnubg_plays_itself(tmp_path, 7, 11)
@@ -181,7 +181,7 @@ def test_our_writer_reproduces_a_match_gnubg_played_and_exported_itself(tmp_path
 
 @needs_gnubg
 def test_reading_a_match_that_ends_by_resignation_is_one_line(tmp_path):
-    from selfplay.arena.mat import read_mat
+    from games.backgammon.mat import read_mat
 
     theirs = _gnubg_plays_itself(tmp_path, 3, 7)  # gnubg resigns the second game (one checker left to bear off)
     with pytest.raises(ValueError, match="ends by resignation") as e:

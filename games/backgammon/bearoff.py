@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from games.backgammon import Backgammon
+from games.backgammon.state import BackgammonState
 
 POINTS = 6
 MAX_CHECKERS = 15
@@ -80,13 +80,13 @@ def as_points(points: Sequence[int] | Mapping[int, int]) -> tuple[int, ...]:
     return tuple(board)
 
 
-_GAME = Backgammon()
-
-
 def _afterstates(pos: tuple[int, ...], d1: int, d2: int) -> list[tuple[int, ...]]:
     """The distinct home boards after each legal play of d1-d2 from `pos`, from the engine's `plays()`."""
     # The opponent's lone checker on its own 1-point (the mover's 24) never meets a home-board play.
-    state = _GAME.from_points({p + 1: n for p, n in enumerate(pos) if n}, {1: 1}, dice=(d1, d2))
+    me = (MAX_CHECKERS - sum(pos), *pos, *(0,) * (25 - POINTS))
+    op = (MAX_CHECKERS - 1, 1, *(0,) * 24)
+    # Only the boards are read: the states need no game (no observation, record or cube is asked of them).
+    state = BackgammonState.after_roll(None, (me, op), 0, d1, d2)  # type: ignore[arg-type]
     mover = state.current_player
     return [tuple(turn.afterstate.boards[mover][1 : POINTS + 1]) for turn in state.plays()]
 

@@ -1,6 +1,6 @@
 """PDN 3.0 files for English checkers (GameType 21): `read(path)`, `write(games, path)`.
 
-Built on `games.checkers` (moves are replayed in it) and `games.pdn_text` (the text layout); the
+Built on `games.checkers` (moves are replayed in it) and `games.checkers.pdn_text` (the text layout); the
 checkers module does not import this one. A file holds games, each a tag section
 (`[Event "..."]`, ..., `[GameType "21"]`, optionally `[SetUp "1"]` with `[FEN "B:W21,...:B1,..."]`)
 and movetext (`1. 11-15 23-19 2. 8-11 22-17 ... 1-0`). Moves are checked by replaying them, so a
@@ -20,10 +20,13 @@ import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from games.base import NotationError, State
-from games.checkers import Checkers, CheckersState
-from games.pdn_text import RESULTS, SEVEN_TAGS, game_text, syntax_error, tag_value, tokens
+from games.checkers.pdn_text import RESULTS, SEVEN_TAGS, game_text, syntax_error, tag_value, tokens
+
+if TYPE_CHECKING:  # annotations only: the game reads its records through this module
+    from games.checkers.game import Checkers, CheckersState
 
 _MOVE_RE = re.compile(r"^(\d{1,2})([-x]\d{1,2})+[!?]*$")
 _NUMBER_RE = re.compile(r"^\d+\.(\.\.)?$")
@@ -42,17 +45,17 @@ def first_mover(game_type: str) -> str | None:
 
 @dataclass
 class PdnGame:
-    """One game: its tags, its moves (one complete turn each, standard notation) and result."""
+    """One game of `game` (a Checkers): its tags, its moves (one complete turn each, standard notation) and result."""
 
+    game: Checkers = field(repr=False, compare=False)
     tags: dict[str, str] = field(default_factory=dict)
     moves: list[str] = field(default_factory=list)
     result: str = "*"
 
     def start(self) -> CheckersState:
         """The starting state: the FEN tag's position, or the standard start."""
-        game = Checkers()
         fen = self.tags.get("FEN")
-        return game.from_fen(fen) if fen else game.initial_state()
+        return self.game.from_fen(fen) if fen else self.game.initial_state()
 
     def actions(self) -> list[int]:
         """The game's decisions (action ids) from its start."""
@@ -77,11 +80,16 @@ class PdnGame:
 
     @classmethod
     def from_actions(
-        cls, actions: Sequence[int], start: State | None = None, result: str | None = None, **tags: str
+        cls,
+        game: Checkers,
+        actions: Sequence[int],
+        start: State | None = None,
+        result: str | None = None,
+        **tags: str,
     ) -> PdnGame:
         """A game from a decision list, grouped into turns; the result, unless given, from the end."""
-        all_tags, moves, result = Checkers().pdn_fields(actions, start, result, tags)
-        return cls(all_tags, moves, result)
+        all_tags, moves, result = game.pdn_fields(actions, start, result, tags)
+        return cls(game, all_tags, moves, result)
 
 
 def _parse(state: CheckersState, move: str) -> list[int]:
@@ -94,8 +102,8 @@ def _parse(state: CheckersState, move: str) -> list[int]:
         return state.parse_move(move.replace("-", "x"))
 
 
-def reads(text: str, source: str = "<pdn>") -> list[PdnGame]:
-    """The games in PDN text; ValueError naming the line and problem for malformed input."""
+def reads(text: str, game: Checkers, source: str = "<pdn>") -> list[PdnGame]:
+    """The games of `game` in PDN text; ValueError naming the line and problem for malformed input."""
     games_out: list[PdnGame] = []
     current: PdnGame | None = None
     state = None
@@ -123,7 +131,7 @@ def reads(text: str, source: str = "<pdn>") -> list[PdnGame]:
                     "a tag inside movetext: the previous game has no result token (1-0, 0-1, 1/2-1/2 or *)",
                 )
             if current is None:
-                current = PdnGame()
+                current = PdnGame(game)
                 tag_line = lineno
             name, value = tag_value(tok)
             current.tags[name] = value
@@ -140,7 +148,7 @@ def reads(text: str, source: str = "<pdn>") -> list[PdnGame]:
                 raise syntax_error(source, lineno, f"GameType {value!r} is not 21 (English draughts)")
             continue
         if current is None:
-            current = PdnGame()
+            current = PdnGame(game)
             tag_line = lineno
         if state is None:
             try:
@@ -188,10 +196,10 @@ def reads(text: str, source: str = "<pdn>") -> list[PdnGame]:
     return games_out
 
 
-def read(path: str | Path) -> list[PdnGame]:
-    """The games in a PDN file."""
+def read(path: str | Path, game: Checkers) -> list[PdnGame]:
+    """The games of `game` in a PDN file."""
     p = Path(path)
-    return reads(p.read_text(encoding="utf-8", errors="replace"), source=str(p))
+    return reads(p.read_text(encoding="utf-8", errors="replace"), game, source=str(p))
 
 
 def writes(games: Iterable[PdnGame], width: int = 79) -> str:

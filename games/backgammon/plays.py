@@ -7,7 +7,7 @@ asks for (`BoardAfterstates.state`):
 
 - Each roll starts as one row per order of its dice (non-doubles: high-low, then low-high; doubles: one
   row, sources non-increasing so that no permutation is played twice); every step moves one checker from
-  each legal source (`games.batched.backgammon.sources`, the batched twin's rule).
+  each legal source (`games.backgammon.batched.sources`, the batched twin's rule).
 - The rules of a whole turn, from the rows alone: the plays are the rows that made the most moves any row of
   that roll made; with a single die of a non-double, the larger die's moves if there are any; with none,
   PASS (the boards unchanged).
@@ -22,13 +22,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from itertools import chain
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from games.backgammon import CHANCE, TERMINAL, Backgammon, BackgammonState
-from games.backgammon_features import contact
-from games.base import Afterstates, Rolled, State
-from games.batched.backgammon import pack, sources
+from games.backgammon.bitboards import pack, sources
+from games.backgammon.features import contact
+from games.backgammon.state import BackgammonState
+from games.base import CHANCE, TERMINAL, Afterstates, Rolled, State
+
+if TYPE_CHECKING:  # annotations only: the game calls this module
+    from games.backgammon.game import Backgammon
 
 _DESC = np.arange(25, 0, -1, dtype=np.int64)  # [25] source points, bar first
 _TOP_MASK = (np.int64(2) << np.arange(26, dtype=np.int64)) - 1  # [26] bits 0..top
@@ -102,7 +106,7 @@ class BoardAfterstates(Afterstates):
 
     def observations(self, encoder: object, player: int) -> np.ndarray:
         """[M, D] as `encoder.observations` of the rows' states would give, without making them where it can."""
-        if type(encoder).observations is not Backgammon.observations:
+        if type(encoder).observations is not type(self.game).observations:  # another encoding: the states' own
             return super().observations(encoder, player)
         own = self.mover == player
         viewer = np.where(own[:, None], self.me, self.op)

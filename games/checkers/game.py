@@ -61,8 +61,9 @@ from importlib import resources
 
 import numpy as np
 
+import games.checkers.pdn as pdn
 from games.base import TERMINAL, Game, IllegalActionError, NotationError, State, as_action, turns
-from games.checkers_geometry import (
+from games.checkers.geometry import (
     BIT_OF_SQUARE,
     CROWN,
     DIRECTION_SHIFT,
@@ -72,7 +73,7 @@ from games.checkers_geometry import (
     square_row_col,
     squares_of,
 )
-from games.pdn_text import DEFAULT_TAGS, game_text
+from games.checkers.pdn_text import DEFAULT_TAGS, game_text
 from games.render import paint, reverse
 
 NUM_SQUARES = 32
@@ -80,7 +81,7 @@ NUM_ACTIONS = 128
 NO_PROGRESS_LIMIT = 80  # plies without capture or man move -> draw
 MAX_DECISIONS = 191 + 192 * NO_PROGRESS_LIMIT
 
-# --- move tables (the board layout is games.checkers_geometry) -----------------------------
+# --- move tables (the board layout is games.checkers.geometry) -----------------------------
 
 MAN_DIRS = ((0, 1), (2, 3))  # absolute directions a man of each colour moves in
 KING_DIRS = (0, 1, 2, 3)
@@ -468,14 +469,9 @@ class Checkers(Game):
 
     def parse_records(self, text: str) -> list[tuple[State, list[int], dict[str, str]]]:
         """Every game of a PDN text as (start, actions, tags); ValueError naming the line for bad input.
-
-        The PDN reader is `games.checkers_pdn`, which imports this module; it is imported here,
-        when a record is read, so the modules' import order stays one way.
         """
-        from games import checkers_pdn
-
         out = []
-        for g in checkers_pdn.reads(text):
+        for g in pdn.reads(text, self):
             out.append((g.start(), g.actions(), dict(g.tags)))
         if not out:
             raise NotationError('no PDN game in the text (a game is tags like [Event "..."] and moves like 11-15)')
@@ -1043,7 +1039,7 @@ _ROWS = (
 
 def ballots() -> list[tuple[int, str, bool]]:
     """The ACF three-move ballot deck: (number, 'moves', barred) for all 174 openings."""
-    text = resources.files("games").joinpath("data/checkers_3move_ballots.tsv").read_text(encoding="utf-8")
+    text = resources.files("games.checkers").joinpath("data/checkers_3move_ballots.tsv").read_text(encoding="utf-8")
     rows = []
     for lineno, line in enumerate(text.splitlines(), 1):
         if not line.strip() or line.startswith("#") or line.startswith("number"):

@@ -5,7 +5,7 @@ or 3 = centred), player on roll (1), Crawford (1), game state (3: 0 none, 1 play
 3 resigned, 4 dropped), turn (1: who decides), double offered (1), resignation (2), die 1 (3), die 2
 (3), match length (15, 0 = money), score of player 0 (15), score of player 1 (15), and bit 66: the
 Jacoby rule off (gnubg's matchid.c; the manual's layout leaves it out). Our player i is gnubg's player i.
-The states that write and read it are in `games.backgammon_cube`.
+The states that write and read it are in `games.backgammon.cube`.
 """
 
 from __future__ import annotations

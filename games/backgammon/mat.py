@@ -27,7 +27,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from games import Game, State
-from games.backgammon import BEAVER, DOUBLE, DROP, PASS, ROLL, TAKE
+from games.backgammon.cube import BEAVER, DOUBLE, DROP, ROLL, TAKE
+from games.backgammon.state import PASS
 from games.base import split_turns
 
 LEFT_WIDTH = 27  # gnubg: "%3d) %-27s " for the left column, so the right one starts at column 33

@@ -1,6 +1,6 @@
-"""Convert a GNU Backgammon match equity table (XML, met.dtd) to the JSON that games/backgammon_equity.py reads.
+"""Convert a GNU Backgammon match equity table (XML, met.dtd) to the JSON that games/backgammon/equity.py reads.
 
-    python benchmarks/cube_met_convert.py /usr/share/gnubg/met/Kazaross-XG2.xml games/data/met-kazaross-xg2.json
+    python benchmarks/cube_met_convert.py /usr/share/gnubg/met/Kazaross-XG2.xml games/backgammon/data/met-kazaross-xg2.json
 
 The JSON keeps the table's own comment (copyright and licence notice) and its name, description and
 length, `pre` (rows: the player's away score - 1, columns: the opponent's away score - 1; the

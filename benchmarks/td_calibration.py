@@ -10,7 +10,7 @@ turned into the equity of the side that has just moved; gnubg 0-ply's own row is
 ply, with its own options) the table gives, per kind of position, the mean of (agent − judge) and its
 root mean square; with --outputs, the same for the six probabilities of agents that play at 0-ply.
 
-Kinds (`games.backgammon_features.position_kind`): `race` (no contact); `backgame` (contact, and some side
+Kinds (`games.backgammon.features.position_kind`): `race` (no contact); `backgame` (contact, and some side
 holds two or more points in the other side's home board: a backgame's deep anchors or a two-point holding
 game); `contact` (the rest).
 --show K draws the K positions where the first agent is furthest from the judge.
@@ -37,7 +37,7 @@ from tqdm import tqdm
 
 import games
 from games.backgammon import BackgammonState
-from games.backgammon_features import POSITION_KINDS, position_kind
+from games.backgammon.features import POSITION_KINDS, position_kind
 from games.base import CHANCE, sample_outcome
 from selfplay.agents import make_agent
 from selfplay.analysis.records import chance_afterstates, stored_states

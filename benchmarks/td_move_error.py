@@ -15,7 +15,7 @@ reuses the judged plays). An agent's loss on a position is the judge's best minu
 
 Prints per agent the mean loss in millipoints per move with its standard error, the share of moves
 with a loss ≥ 0.04 / 0.08 / 0.16 (gnubg's doubtful / bad / very bad), CPU seconds per move, the mean
-loss on contact positions, on the backgames among them and on races (`games.backgammon_features.position_kind`),
+loss on contact positions, on the backgames among them and on races (`games.backgammon.features.position_kind`),
 and each agent's paired difference from the first. Standard errors are cluster-robust: the positions of one
 game (and of the two games of a colour-swapped pair, which share their dice) are not independent samples, so the
 error is taken over the pairs' sums (`selfplay.arena.stats.clustered_mean`).
@@ -34,7 +34,7 @@ from pathlib import Path
 
 import games
 from games.backgammon import BackgammonState
-from games.backgammon_features import position_kind
+from games.backgammon.features import position_kind
 from games.base import CHANCE
 from selfplay.agents import make_agent
 from selfplay.analysis.records import stored_games

@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/td_position_kinds.py --agent td:builtin,ply=0 --games 150 --random-start 0 10
     .venv/bin/python benchmarks/td_position_kinds.py --db /work/scratch18/pos60.sqlite
 
-Counts the afterstates of plays (the other side to roll) by `games.backgammon_features.position_kind`
+Counts the afterstates of plays (the other side to roll) by `games.backgammon.features.position_kind`
 (contact, backgame, race). Self-play: the agent plays both sides, each game opened the way a TD run
 with `random_start = k` opens it (0..k uniformly random plays, `training.td.game.random_start`),
 the random plays' afterstates not counted. A network learns the values of the positions its
@@ -19,7 +19,7 @@ import sqlite3
 from pathlib import Path
 
 import games
-from games.backgammon_features import POSITION_KINDS, position_kind
+from games.backgammon.features import POSITION_KINDS, position_kind
 from games.base import CHANCE, sample_outcome
 from selfplay.agents import make_agent
 from selfplay.analysis.records import chance_afterstates, stored_states

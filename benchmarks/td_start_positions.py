@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 import games
-from games.backgammon_features import POSITION_KINDS, position_kind
+from games.backgammon.features import POSITION_KINDS, position_kind
 from selfplay.analysis.records import chance_afterstates, stored_states
 from training.run import atomic_write
 

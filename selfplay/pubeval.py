@@ -22,7 +22,7 @@ import numpy as np
 from games import Game, State
 from games.agent import TurnAgent, check_options
 from games.backgammon import PASS, BackgammonState
-from games.backgammon_equity import no_contact
+from games.backgammon.equity import no_contact
 
 WIN_SCORE = 99999999.0
 

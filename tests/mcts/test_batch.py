@@ -1,11 +1,11 @@
 """search_batch and SearchQueue: one evaluator call per round, results equal to sequential search, virtual loss."""
 
 import pytest
-from tests.mcts.testgames import DiceGame, HashEvaluator, check_visit_invariants
 
 import games
 from games import apply_all
 from mcts import MCTSConfig, SearchQueue, UniformEvaluator, render, search, search_batch
+from tests.mcts.testgames import DiceGame, HashEvaluator, check_visit_invariants
 
 
 def positions():

@@ -1,11 +1,11 @@
 """MCTS on the real engines: a checkers multi-jump, backgammon's forced choices; no game special-cased."""
 
 import pytest
-from tests.mcts.testgames import check_visit_invariants
 
 import games
 from games import turns
 from mcts import MCTSConfig, RolloutEvaluator, UniformEvaluator, search, search_batch
+from tests.mcts.testgames import check_visit_invariants
 
 needs_checkers = pytest.mark.skipif("checkers" not in games.names(), reason="checkers engine not registered")
 

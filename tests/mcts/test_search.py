@@ -4,6 +4,11 @@ import subprocess
 import sys
 
 import pytest
+
+import games
+from games import apply_all
+from mcts import MCTSConfig, RolloutEvaluator, Tree, UniformEvaluator, render, search
+from selfplay.agents import AgentSpecError, MinimaxAgent, make_agent
 from tests.mcts.testgames import (
     DIE1,
     DiceGame,
@@ -12,11 +17,6 @@ from tests.mcts.testgames import (
     alternating_depth_best,
     check_visit_invariants,
 )
-
-import games
-from games import apply_all
-from mcts import MCTSConfig, RolloutEvaluator, Tree, UniformEvaluator, render, search
-from selfplay.agents import AgentSpecError, MinimaxAgent, make_agent
 
 TTT = games.make("tictactoe")
 

@@ -12,7 +12,7 @@ import pytest
 import games
 from games.agent import RandomAgent, simple_cube_action
 from games.backgammon import BEAVER, DOUBLE, DROP, ROLL, TAKE
-from games.backgammon_equity import Probabilities, analyse, pips, position_efficiency
+from games.backgammon.equity import Probabilities, analyse, pips, position_efficiency
 from selfplay.agents import AGENT_KINDS, AgentSpecError, make_agent
 from selfplay.arena.match import play_game
 from selfplay.gnubg import GnubgAgent, cube_info, find_gnubg, gnubg_board, gnubg_cube_words
@@ -317,7 +317,7 @@ def test_our_match_cube_equals_gnubgs_on_its_own_probabilities(gnubg, pos, score
 
 @needs_gnubg
 def test_shipped_met_is_gnubgs_default_table(gnubg):
-    from games.backgammon_equity import MatchEquityTable  # noqa: PLC0415
+    from games.backgammon.equity import MatchEquityTable  # noqa: PLC0415
 
     met, theirs = MatchEquityTable.load(), gnubg.met(25)
     for i in range(25):

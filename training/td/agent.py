@@ -7,7 +7,7 @@ game's exact values where it has them (backgammon: the one-sided bear-off databa
 `play_defaults` (the shipped network's search setting), which apply unless the spec names them.
 
 With the doubling cube (money play, matches) it doubles, takes, drops and beavers from the network's
-cubeless probabilities through games.backgammon_equity (training/td/cube.py); `cube=none` is the
+cubeless probabilities through games.backgammon.equity (training/td/cube.py); `cube=none` is the
 simple policy instead: never double, always take. Checker play stays cubeless (the best afterstate).
 """
 
@@ -30,7 +30,7 @@ from games.agent import (
     is_cube_decision,
     play_default_options,
 )
-from games.backgammon_equity import decision_word, mover_value
+from games.backgammon.equity import decision_word, mover_value
 from training.td.checkpoint import BUILTIN, BUILTIN_GAME, load_checkpoint
 from training.td.cube import cube_analysis
 from training.td.heads import Head

@@ -5,7 +5,7 @@ rolls, of the outputs of its best 0-ply play for each roll (exact at plays that 
 Heads: `levels` gives all five probabilities (P(payoff ≥ k), P(payoff ≤ −k)); `win` gives P(win)
 only, so its gammon rates are 0 (stated, not estimated: the shipped `td:builtin` is such a
 network); `value` gives an expected payoff, read as a gammonless P(win) = (e + 1) / 2.
-The decision is games.backgammon_equity's (money: Janowski with gnubg's cube efficiencies;
+The decision is games.backgammon.equity's (money: Janowski with gnubg's cube efficiencies;
 a match: the Kazaross-XG2 table).
 """
 
@@ -15,7 +15,7 @@ import numpy as np
 
 from games import State
 from games.agent import cube_action_named
-from games.backgammon_equity import CubeAnalysis, Probabilities, analyse, position_efficiency
+from games.backgammon.equity import CubeAnalysis, Probabilities, analyse, position_efficiency
 from training.td.heads import Head
 from training.td.lookahead import afterstates, forward, game_over_payoff, outputs
 from training.td.network import TDNetwork

@@ -447,9 +447,9 @@ def test_a_jump_that_stops_early_must_continue():
     assert refusal(mid, "12-16") == "the jump must continue: 22x31"
     assert refusal(mid, "22x29") == "22x29 is not a move: no White piece on 25 to jump"
     assert refusal(s, "15x22x29") == "15x22x29 is not a move: no White piece on 25 to jump"
-    pdn = '[GameType "21"]\n[SetUp "1"]\n[FEN "B:W18,26,32:B12,15"]\n\n1. 15x22 *\n'
+    text = '[GameType "21"]\n[SetUp "1"]\n[FEN "B:W18,26,32:B12,15"]\n\n1. 15x22 *\n'
     with pytest.raises(ValueError, match=r"line 5: .*it must continue: 15x22x31$"):
-        pdn.reads(pdn, PDN_GAME)
+        pdn.reads(text, PDN_GAME)
 
 
 def test_a_jump_over_nothing_backwards_or_past_its_end_is_refused_in_words():

@@ -64,11 +64,49 @@ def test_help_lists_the_commands():
         assert command in proc.stdout
 
 
+def worker_pids(pid: int) -> list[int]:
+    """The child processes of `pid` (Linux's /proc; the pool's workers and its resource tracker)."""
+    from pathlib import Path
+
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(c) for c in path.read_text().split()] if path.exists() else []
+
+
+def wait_until_playing(proc, db=None, guard_s: float = 300.0) -> None:
+    """Block until `proc`'s workers are playing: two children and a stored game (arena, `db`) or the
+    first `iter` line on stdout (training: iteration 0 is evaluated in the parent, then self-play starts)."""
+    import time
+
+    deadline = time.monotonic() + guard_s  # a guard against a hung run, not a speed target
+    if db is None:
+        while not proc.stdout.readline().startswith("iter"):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+    while len(worker_pids(proc.pid)) < 2 or (db is not None and stored_games(db) == 0):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+
+
+def stored_games(db) -> int:
+    """Games in an arena database that may not exist yet (0 then)."""
+    import sqlite3
+
+    if not db.exists():
+        return 0
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+        try:
+            return con.execute("SELECT count(*) FROM games").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.Error:  # the schema is not written yet
+        return 0
+
+
 @pytest.mark.parametrize(
     "argv",
     [
-        # Far longer than the 8 s the test waits (400 games at 2,000 simulations took 7 s on a fast day).
-        ["arena", "--game", "tictactoe", "--agents", "random", "mcts:sims=50000", "--games", "400", "--workers", "2"],
+        # Minutes of games: the interrupt lands after the first is stored, long before the last.
+        ["arena", "--game", "tictactoe", "--agents", "random", "mcts:sims=5000", "--games", "400", "--workers", "2"],
         ["train", "alphazero", "--game", "tictactoe", "--set", "selfplay.workers=2", "--set", "selfplay.games=4000"],
     ],
     ids=["arena", "train-alphazero"],
@@ -79,7 +117,6 @@ def test_ctrl_c_with_workers_reports_once_without_tracebacks(tmp_path, argv):
     import signal
     import subprocess
     import sys
-    import time
 
     extra = ["--db", str(tmp_path / "a.sqlite")] if argv[0] == "arena" else ["--out", str(tmp_path / "run")]
     proc = subprocess.Popen(
@@ -92,7 +129,7 @@ def test_ctrl_c_with_workers_reports_once_without_tracebacks(tmp_path, argv):
         # Python then keeps it ignored: give the child the terminal's default, as an interactive shell does.
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    time.sleep(8)  # the workers are up and playing
+    wait_until_playing(proc, tmp_path / "a.sqlite" if argv[0] == "arena" else None)
     assert proc.poll() is None, proc.communicate()
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=120)

@@ -26,10 +26,11 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 
+# Both cores (pytest-xdist, work stealing by test): the suite stays under 5 minutes on a 2-core machine.
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(PY) -m pytest -m "not slow" -q
+	$(PY) -m pytest -m "not slow" -q -n 2 --dist worksteal
 
 test-all: $(STAMP)
 	$(VENV)/bin/ruff check .

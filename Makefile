@@ -37,7 +37,7 @@ test-all: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(PY) benchmarks/engines.py --seconds 3
+	$(VENV)/bin/selfplay bench engines --seconds 3
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache .ruff_cache

@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/alphazero_inference.py --checkpoint models/az-checkers.pt
     # with ONNX Runtime as well (never a dependency of the project): a scratch venv with onnxruntime, onnx
     # and onnxscript, and this checkout's venv on PYTHONPATH for torch:
-    PYTHONPATH=.:.venv/lib/python3.11/site-packages /tmp/ortvenv/bin/python benchmarks/alphazero_inference.py ...
+    PYTHONPATH=.:.venv/lib/python3.11/site-packages ORTVENV/bin/python benchmarks/alphazero_inference.py ...
 
 Positions: random playouts from the start (seeded), real boards. Variants: the module as trained
 (eager, `training.alphazero.net.forward`), `InferenceNet` at fp32 and at bf16 (bf16_min_batch 1, to

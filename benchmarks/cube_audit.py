@@ -17,7 +17,7 @@ import sys
 from games.spec import make_game
 from selfplay.agents import make_agent
 from selfplay.arena.match import pair_seed, play_game
-from selfplay.gnubg import gnubg_cube_words
+from selfplay.baselines.gnubg import gnubg_cube_words
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,8 +1,8 @@
 """OpenSpiel's Python MCTSBot with RandomRolloutEvaluator: sims/s, to set beside `selfplay bench mcts`.
 
 Run with a scratch venv that has open-spiel (never a project dependency):
-    python3 -m venv /tmp/osvenv && /tmp/osvenv/bin/pip install open-spiel
-    /tmp/osvenv/bin/python benchmarks/openspiel_mcts.py --game tic_tac_toe --sims 1000 --repeats 5
+    python3 -m venv OSVENV && OSVENV/bin/pip install open-spiel
+    OSVENV/bin/python benchmarks/openspiel_mcts.py --game tic_tac_toe --sims 1000 --repeats 5
 Same settings as ours: uct_c 1.4, one fresh search from the initial state per repeat (after one
 untimed warm-up), `--rollouts` random rollouts per leaf, solver off unless --solve.
 This file does not import the project.

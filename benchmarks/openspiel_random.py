@@ -1,8 +1,8 @@
 """OpenSpiel's random-play throughput, for side-by-side comparison with `selfplay bench engines`.
 
 Run with a scratch venv that has open-spiel (never a project dependency):
-    python3 -m venv /tmp/osvenv && /tmp/osvenv/bin/pip install open-spiel
-    /tmp/osvenv/bin/python benchmarks/openspiel_random.py --game tic_tac_toe --seconds 3 --repeats 3
+    python3 -m venv OSVENV && OSVENV/bin/pip install open-spiel
+    OSVENV/bin/python benchmarks/openspiel_random.py --game tic_tac_toe --seconds 3 --repeats 3
 This file does not import the project; the project never imports pyspiel.
 """
 

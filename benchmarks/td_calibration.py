@@ -1,9 +1,9 @@
 """How far backgammon agents' position values are from gnubg's, by kind of position: bias and spread of equity.
 
-    .venv/bin/python benchmarks/td_calibration.py --db /work/scratch18/pos60.sqlite --positions 800 \\
-        --cache /tmp/calib.json --agents td:builtin,ply=0 td:builtin --show 5
+    .venv/bin/python benchmarks/td_calibration.py --db runs/pos60.sqlite --positions 800 \\
+        --cache runs/calib.json --agents td:builtin,ply=0 td:builtin --show 5
 
-`td_move_error.py` says how much equity an agent's choices lose; this says where its values go wrong.
+`selfplay bench move-error` says how much equity an agent's choices lose; this says where its values go wrong.
 Positions: afterstates (a play made, the other side to roll) replayed from the games of an arena
 database and drawn with --seed. Judge: gnubg's cubeless outputs at --judge-ply (cached in --cache),
 turned into the equity of the side that has just moved; gnubg 0-ply's own row is the reference. For each agent (a `td:` spec, valued at its own
@@ -41,7 +41,7 @@ from games.backgammon.features import POSITION_KINDS, position_kind
 from games.base import CHANCE, sample_outcome
 from selfplay.agents import make_agent
 from selfplay.analysis.records import chance_afterstates, stored_states
-from selfplay.gnubg import Gnubg, GnubgError, eval_context, gnubg_board
+from selfplay.baselines.gnubg import Gnubg, GnubgError, eval_context, gnubg_board
 from training.run import atomic_write
 from training.td.agent import TDAgent
 from training.td.lookahead import forward, outputs

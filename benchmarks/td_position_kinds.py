@@ -1,7 +1,7 @@
 """How often each kind of backgammon position comes up: in an agent's greedy self-play (with exploring starts) or in recorded games.
 
     .venv/bin/python benchmarks/td_position_kinds.py --agent td:builtin,ply=0 --games 150 --random-start 0 10
-    .venv/bin/python benchmarks/td_position_kinds.py --db /work/scratch18/pos60.sqlite
+    .venv/bin/python benchmarks/td_position_kinds.py --db runs/pos60.sqlite
 
 Counts the afterstates of plays (the other side to roll) by `games.backgammon.features.position_kind`
 (contact, backgame, race). Self-play: the agent plays both sides, each game opened the way a TD run

@@ -1,6 +1,9 @@
 """Convert a GNU Backgammon match equity table (XML, met.dtd) to the JSON that games/backgammon/equity.py reads.
 
-    python benchmarks/cube_met_convert.py /usr/share/gnubg/met/Kazaross-XG2.xml games/backgammon/data/met-kazaross-xg2.json
+    python tools/cube_met_convert.py /usr/share/gnubg/met/Kazaross-XG2.xml games/backgammon/data/met-kazaross-xg2.json
+
+Writes package data (games/backgammon/data/met-*.json); tests/games/backgammon/test_equity.py checks the shipped
+file against gnubg's XML with `convert` where gnubg is installed.
 
 The JSON keeps the table's own comment (copyright and licence notice) and its name, description and
 length, `pre` (rows: the player's away score - 1, columns: the opponent's away score - 1; the

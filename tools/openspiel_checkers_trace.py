@@ -1,8 +1,10 @@
 """Record OpenSpiel's legal checkers decisions along random games, as a fixture for our tests.
 
-Run with the scratch venv that has open-spiel (never a project dependency):
-    /tmp/osvenv/bin/python benchmarks/openspiel_checkers_trace.py --games 2000 --keep 6 \
-        --out tests/data/openspiel_checkers_games.json
+Run with a scratch venv that has open-spiel (never a project dependency):
+    python3 -m venv OSVENV && OSVENV/bin/pip install open-spiel
+    OSVENV/bin/python tools/openspiel_checkers_trace.py --games 2000 --keep 6 \
+        --out tests/games/checkers/data/openspiel_checkers_games.json
+Writes the fixture of tests/games/checkers/test_openspiel_oracle.py.
 OpenSpiel draws its board with its first player ('o', kings '8') at the bottom on a1, c1, ...;
 turned half a circle that is our Black on squares 1-12, so a cell (file f, rank k) is our
 row k - 1, column 7 - f, square row * 4 + column // 2 + 1. Of the random games, the ones won

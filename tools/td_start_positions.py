@@ -1,6 +1,6 @@
 """Write a TD start_positions file: the afterstates of an arena database's backgammon games, one per line.
 
-    .venv/bin/python benchmarks/td_start_positions.py --db gnubg-selfplay.sqlite --out starts.txt
+    .venv/bin/python tools/td_start_positions.py --db gnubg-selfplay.sqlite --out starts.txt
 
 Each line is 'POSITION-ID X|O' (the side to roll), the form `Backgammon.parse_position` reads, so
 `selfplay train td --set start_positions=starts.txt --set start_share=0.5` opens that share of its self-play

@@ -18,7 +18,7 @@ and the double point 50 %, the textbook last-roll figures.
 Match play: the match equity table (MET) gives the chance to win the match from each pair of
 away scores; `MatchEquityTable.load()` reads the published Kazaross-XG2 table (Neil Kazaross
 2011, XG rollouts to 9 points; gnubg's default, games/backgammon/data/met-kazaross-xg2.json, converted by
-benchmarks/cube_met_convert.py). Outcomes become match-winning chances (MWC) through the table;
+tools/cube_met_convert.py). Outcomes become match-winning chances (MWC) through the table;
 the cubeful MWC uses the same Janowski interpolation, in MWC instead of points, between the dead
 cube and a live cube whose take and cash points come, level by level from the highest useful
 cube down, from the table (gnubg's `GetPoints` method); a centred cube whose first double would

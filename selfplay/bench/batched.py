@@ -25,6 +25,8 @@ import numpy as np
 import games
 import games.batched as gb
 from games.base import sample_outcome
+from mcts import MCTSConfig, RolloutEvaluator, search, search_batch
+from mcts.batched_rollouts import BatchedRolloutEvaluator
 
 
 def random_play_rate(name: str, n: int, seconds: float, seed: int, mask: bool = False) -> tuple[float, float]:
@@ -83,9 +85,6 @@ def _start(game: games.Game, seed: int) -> games.State:
 
 def uct_rates(name: str, sims: int, trees: int, leaves: int, repeats: int, seed: int) -> dict[str, float]:
     """Median sims per CPU-second: one-tree UCT with scalar rollouts, and search_batch with batched rollouts."""
-    from mcts import MCTSConfig, RolloutEvaluator, search, search_batch
-    from mcts.batched_rollouts import BatchedRolloutEvaluator
-
     game = games.make(name)
     one = MCTSConfig(num_simulations=sims, selection="uct", c_uct=1.4)
     many = MCTSConfig(num_simulations=sims, selection="uct", c_uct=1.4, leaves_per_round=leaves)

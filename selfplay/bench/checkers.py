@@ -16,7 +16,7 @@ import time
 
 import games
 from games.base import generic_perft
-from selfplay.alphabeta import AlphaBetaAgent, AlphaBetaConfig
+from selfplay.baselines.alphabeta import AlphaBetaAgent, AlphaBetaConfig
 
 
 def _start(fen: str | None) -> games.State:

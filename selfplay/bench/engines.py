@@ -9,7 +9,7 @@ import time
 
 import games
 from games.base import sample_outcome
-from games.spec import make_game
+from games.spec import GameSpec
 from selfplay.bench import batched
 from selfplay.commands.gamearg import GAME_METAVAR, game_help, game_type
 
@@ -35,15 +35,15 @@ def random_play_rate(game: games.Game, seconds: float, seed: int) -> tuple[float
             return n_games / (now - t0), n_decisions / (now - t0)
 
 
-def run_engines(names: list[str], seconds: float, repeats: int, seed: int) -> list[dict]:
+def run_engines(specs: list[GameSpec], seconds: float, repeats: int, seed: int) -> list[dict]:
     """Median games/s and decisions/s over `repeats` runs of `seconds` for each game."""
     rows = []
-    for name in names:
-        game = make_game(name)
+    for spec in specs:
+        game = spec.make()
         rates = [random_play_rate(game, seconds, seed + r) for r in range(repeats)]
         rows.append(
             {
-                "game": name,
+                "game": str(spec),
                 "games_per_s": statistics.median(r[0] for r in rates),
                 "decisions_per_s": statistics.median(r[1] for r in rates),
                 "repeats": repeats,
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         return batched.run(args)
     if args.seconds <= 0 or args.repeats < 1:
         raise ValueError("--seconds must be > 0 and --repeats >= 1")
-    rows = run_engines(args.game or games.names(), args.seconds, args.repeats, args.seed)
+    rows = run_engines(args.game or [GameSpec(name) for name in games.names()], args.seconds, args.repeats, args.seed)
     print(
         f"{'game':<12} {'games/s':>12} {'decisions/s':>14}   (median of {args.repeats} x {args.seconds:g} s, one core)"
     )

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import games
+from games.spec import GameSpec
 from selfplay.agents import make_agent
 from selfplay.arena import ratings
 from selfplay.arena.evaluate import play_scheduled
@@ -252,10 +253,11 @@ def tasks_for(game_name: str, pairs: list[tuple[str, str]], n_games: int, seed: 
     """Every game of every pairing, in colour-swapped pairs (`n_games` per pairing)."""
     if n_games < 2:
         raise ValueError(f"--games must be >= 2 (colour-swapped pairs), got {n_games}")
-    game = games.make(game_name)
+    spec = GameSpec.parse(game_name)  # a registered name (--game's choices)
+    game = spec.make()
     mode, k = parse_openings(openings)
     return [
-        make_task(game, game_name, pairing_index(a, b), i, a, b, seed, mode, k, None)
+        make_task(game, spec, pairing_index(a, b), i, a, b, seed, mode, k, None)
         for a, b in pairs
         for i in range(n_games)
     ]

@@ -19,7 +19,7 @@ import time
 
 import games
 from games.base import sample_outcome
-from games.spec import make_game
+from games.spec import GameSpec
 from mcts import MCTSConfig, RolloutEvaluator, UniformEvaluator, search, search_batch
 from selfplay.commands.gamearg import GAME_METAVAR, game_help, game_type
 
@@ -94,13 +94,13 @@ def run(args: argparse.Namespace) -> int:
     if args.sims < 1 or args.repeats < 1 or args.rollouts < 1:
         raise ValueError("--sims, --repeats and --rollouts must be >= 1")
     print(f"MCTS, median of {args.repeats} searches, one core")
-    for name in args.game or ["tictactoe"]:
-        game = make_game(name)
+    for spec in args.game or [GameSpec("tictactoe")]:
+        game = spec.make()
         rates = uct_rate(game, args.sims, args.rollouts, args.repeats, args.seed)
         wall = [w for w, _ in rates]
         cpu = [c for _, c in rates]
         print(
-            f"{name:<12} uct  sims={args.sims} rollouts={args.rollouts}: {statistics.median(cpu):>10,.0f} sims/CPU-s"
+            f"{spec:<12} uct  sims={args.sims} rollouts={args.rollouts}: {statistics.median(cpu):>10,.0f} sims/CPU-s"
             f" {statistics.median(wall):>10,.0f} sims/wall-s   (wall min {min(wall):,.0f}, max {max(wall):,.0f})"
         )
         if args.no_overhead:
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
             us = overhead_us(game, args.overhead_sims, batch, args.repeats, args.seed)
             label = "single" if batch == 0 else f"batch {batch}"
             print(
-                f"{name:<12} puct UniformEvaluator sims={args.overhead_sims} {label:<10}: "
+                f"{spec:<12} puct UniformEvaluator sims={args.overhead_sims} {label:<10}: "
                 f"{statistics.median(us):>8.1f} CPU-µs/sim"
             )
     return 0

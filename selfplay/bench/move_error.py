@@ -1,7 +1,8 @@
-"""Move quality of backgammon agents judged by gnubg: equity lost per decision on one fixed position set.
+"""`selfplay bench move-error`: move quality of backgammon agents judged by gnubg, equity lost per decision on one
+fixed position set (needs gnubg installed).
 
-    .venv/bin/python benchmarks/td_move_error.py --db /work/runs18/accept-gnubg.sqlite --positions 400 \\
-        --cache /tmp/judged.json --agents td:builtin,ply=0 td:builtin
+    selfplay bench move-error --db runs/accept-gnubg.sqlite --positions 400 --cache runs/judged.json \\
+        --agents td:builtin,ply=0 td:builtin
 
 A match of 2,000 games measures a win rate to ±1.1 points; ranking the plays of a few hundred positions
 by a stronger judge tells two settings of one network apart with far fewer CPU seconds, because both
@@ -39,7 +40,15 @@ from games.base import CHANCE
 from selfplay.agents import make_agent
 from selfplay.analysis.records import stored_games
 from selfplay.arena.stats import clustered_mean
-from selfplay.gnubg import Gnubg, GnubgAgent, GnubgError, _turn_start, eval_context, game_over, game_points, gnubg_board
+from selfplay.baselines.gnubg import (
+    Gnubg,
+    GnubgAgent,
+    GnubgError,
+    eval_context,
+    game_over,
+    game_points,
+    gnubg_board,
+)
 from training.run import atomic_write
 from training.threads import torch_threads
 
@@ -51,11 +60,17 @@ def sample_states(db: Path, n: int, seed: int) -> tuple[list[BackgammonState], l
     for g, states in stored_games(db, games.make("backgammon")):  # by game id, then step
         cluster = (g.run, g.pairing, g.pair) if g.pair is not None else g.id
         for s in states:
-            if s.current_player != CHANCE and not s.is_terminal() and _turn_start(s) and len(s.plays()) >= 2:
+            if s.current_player != CHANCE and not s.is_terminal() and whole_roll_to_play(s) and len(s.plays()) >= 2:
                 found.append(s)
                 clusters.append(cluster)
     drawn = sorted(random.Random(seed).sample(range(len(found)), min(n, len(found))))
     return [found[i] for i in drawn], [clusters[i] for i in drawn]  # type: ignore[misc]
+
+
+def whole_roll_to_play(state: BackgammonState) -> bool:
+    """Whether the mover has the whole roll still to play (gnubg's hint needs a roll, not a half-played one)."""
+    dice = state.dice
+    return len(dice) == 4 or (len(dice) == 2 and dice[0] != dice[1])
 
 
 class Judge:
@@ -123,9 +138,13 @@ def load_plays(path: Path | None) -> dict[str, dict[str, float]]:
     try:
         data = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(f"--plays-cache {path}: not a plays cache written by this script ({e})") from None
+        raise ValueError(
+            f"--plays-cache {path}: not a plays cache written by selfplay bench move-error ({e})"
+        ) from None
     if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
-        raise ValueError(f"--plays-cache {path}: not a plays cache written by this script (expected agent -> plays)")
+        raise ValueError(
+            f"--plays-cache {path}: not a plays cache written by selfplay bench move-error (expected agent -> plays)"
+        )
     return data
 
 
@@ -178,16 +197,22 @@ def _mean(xs: list[float]) -> float:
     return statistics.mean(xs) if xs else math.nan
 
 
-def main() -> None:
-    """Judge the positions, score each agent, print the table."""
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add `bench move-error`."""
+    p = sub.add_parser("move-error", help="backgammon agents' equity lost per move, judged by gnubg (needs gnubg)")
+    add_arguments(p)
+    p.set_defaults(func=run)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The benchmark's flags."""
     p.add_argument("--db", type=Path, required=True, help="an arena database of backgammon games")
-    p.add_argument("--positions", type=int, default=400)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--judge-ply", type=int, default=2)
+    p.add_argument("--positions", type=int, default=400, help="positions drawn from its games (default 400)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the draw and of the agents (default 0)")
+    p.add_argument("--judge-ply", type=int, default=2, help="gnubg's ply as the judge (default 2)")
     p.add_argument("--judge-top", type=int, default=5, help="plays re-valued at the judge's ply (of those within 0.16)")
     p.add_argument("--cache", type=Path, default=None, help="JSON file of judged plays, reused across runs")
-    p.add_argument("--agents", nargs="+", required=True)
+    p.add_argument("--agents", nargs="+", required=True, metavar="SPEC", help="agent specs; the first is the reference")
     p.add_argument(
         "--plays-cache",
         type=Path,
@@ -198,21 +223,21 @@ def main() -> None:
     p.add_argument(
         "--plot", type=Path, default=None, help="PNG: mean loss against games played, one line per run folder"
     )
-    args = p.parse_args()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Judge the positions, score each agent, print the table."""
     if not args.db.is_file():
-        p.error(f"--db {args.db}: no such file (give an arena database of backgammon games)")
+        raise ValueError(f"--db {args.db}: no such file (give an arena database of backgammon games)")
     torch_threads(1)
     game = games.make("backgammon")
     try:
         states, clusters = sample_states(args.db, args.positions, args.seed)
         gnubg = Gnubg(timeout=600.0)
     except (sqlite3.Error, ValueError, GnubgError) as e:
-        p.error(f"{args.db}: {e}")
+        raise ValueError(f"{args.db}: {e}") from None
     judge = Judge(gnubg, args.judge_ply, args.judge_top, args.cache)
-    try:
-        known_plays = load_plays(args.plays_cache)
-    except ValueError as e:
-        p.error(str(e))
+    known_plays = load_plays(args.plays_cache)
     t0 = time.perf_counter()
     for s in states:
         judge.prepare(s)
@@ -254,7 +279,4 @@ def main() -> None:
         )
     if args.plot:
         plot_curve(losses, clusters, args.plot)
-
-
-if __name__ == "__main__":
-    main()
+    return 0

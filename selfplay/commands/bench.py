@@ -1,19 +1,16 @@
-"""`selfplay bench NAME`: throughput and strength benchmarks (the same code as benchmarks/)."""
+"""`selfplay bench NAME`: throughput and strength benchmarks, one module each in selfplay/bench/.
+
+The one entry for every benchmark that has a command: engines, mcts, arena, perft, alphabeta,
+backgammon, families, move-error. benchmarks/ keeps the one-off measurement scripts (each says
+what it measures and its command); tools/ the scripts that write package data and test fixtures.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 
-# One line per benchmark module; each has `register(subparsers)` like the CLI commands.
-BENCHMARKS = (
-    "selfplay.bench.engines",
-    "selfplay.bench.mcts",
-    "selfplay.bench.arena",
-    "selfplay.bench.checkers",
-    "selfplay.bench.backgammon",
-    "selfplay.bench.families",
-)
+from selfplay.registry import BENCHMARKS  # one line per benchmark module (selfplay/registry.py)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -4,7 +4,8 @@ The greedy afterstate player of a TD network, searching 0, 1 or 2 plies with gnu
 filters (training/td/search.py): `top`/`within` prune after 0-ply (ply 1 defaults: every play;
 ply 2: 8 within 0.16), `top1`/`within1` after 1-ply (ply 2: 2 within 0.04); `exact=true` uses the
 game's exact values where it has them (backgammon: the one-sided bear-off database). A checkpoint may carry
-`play_defaults` (the shipped network's search setting), which apply unless the spec names them.
+`play_defaults` (the shipped network's search setting), which apply unless the spec names them. The options'
+schema and checks are training/td/options.py's; `builtin` becomes the shipped file in `checkpoint_file`.
 
 With the doubling cube (money play, matches) it doubles, takes, drops and beavers from the network's
 cubeless probabilities through games.backgammon.equity (training/td/cube.py); `cube=none` is the
@@ -20,22 +21,21 @@ from pathlib import Path
 import numpy as np
 
 from games import Game, State, Turn
-from games.agent import (
-    AgentSpecError,
-    Evaluation,
-    TurnAgent,
-    boolean,
-    check_options,
-    cube_action_named,
-    is_cube_decision,
-    play_default_options,
-)
+from games.agent import Evaluation, TurnAgent, cube_action_named, is_cube_decision
 from games.backgammon.equity import decision_word, mover_value
-from training.td.checkpoint import BUILTIN, BUILTIN_GAME, load_checkpoint
+from training.td.checkpoint import checkpoint_file, load_checkpoint
 from training.td.cube import cube_analysis
 from training.td.heads import Head
 from training.td.lookahead import best_index
 from training.td.network import TDNetwork
+from training.td.options import (  # noqa: F401 - the options' schema, also read from here
+    CUBE_POLICIES,
+    SPEC_OPTIONS,
+    TWO_PLY_FILTER,
+    agent_options,
+    parse_play_defaults,
+    spec_options,
+)
 from training.td.search import MoveFilter, afterstate_equity, search_equities, search_plies
 from training.threads import single_threaded
 
@@ -60,13 +60,10 @@ class TDAgent(TurnAgent):
 
         Options a checkpoint carries (`play_defaults`: the shipped network's search) apply unless given.
         """
-        opts = check_options("td", arg, options, SPEC_OPTIONS, needs_arg=True)
-        if arg == "builtin" and game.name != BUILTIN_GAME:
-            raise AgentSpecError(
-                f"td:builtin is a {BUILTIN_GAME} network; train one for {game.name} (selfplay train td) and give td:PATH"
-            )
+        opts = spec_options(arg, options)
+        path = checkpoint_file(arg, game)  # type: ignore[arg-type]
         single_threaded()  # a turn's few afterstates: threaded BLAS only adds contention (15x slower 1-ply here)
-        return load_agent(arg, game, seed=seed, **opts)  # type: ignore[arg-type]
+        return load_agent(path, game, seed=seed, **opts)
 
     def equities(self, state: State) -> tuple[list[Turn], np.ndarray]:
         """Every distinct play and its equity for the mover at the deepest ply it reached (-inf: filtered out)."""
@@ -121,36 +118,10 @@ class TDAgent(TurnAgent):
         return Evaluation(float(eq[best]), top, unit="equity", turns=turns, turn_plies=turn_plies)
 
 
-CUBE_POLICIES = ("janowski", "none")
-SPEC_OPTIONS = {
-    "ply": int, "top": int, "within": float, "top1": int, "within1": float, "cube": str, "exact": boolean,
-}  # fmt: skip
-TWO_PLY_FILTER = MoveFilter(top=8, within=0.16, top1=2, within1=0.04)  # gnubg's "Normal" filter for its 2-ply
-
-
-def agent_options(ply: int = 0, cube: str = "janowski", exact: bool = False, **filter_options: float) -> dict:
-    """Checked (ply, cube, exact, MoveFilter) keyword arguments of TDAgent; AgentSpecError names a bad one."""
-    if ply not in (0, 1, 2):
-        raise AgentSpecError(f"agent 'td': ply must be 0, 1 or 2, got ply={ply}")
-    if cube not in CUBE_POLICIES:
-        raise AgentSpecError(f"agent 'td': cube must be one of {', '.join(CUBE_POLICIES)}, got {cube!r}")
-    base = TWO_PLY_FILTER if ply == 2 else MoveFilter()
-    values = {**base.__dict__, **filter_options}
-    if values["top"] < 0 or values["top1"] < 1 or values["within"] < 0 or values["within1"] < 0:
-        raise AgentSpecError(f"agent 'td': top must be >= 0, top1 >= 1, within and within1 >= 0, got {filter_options}")
-    return {"ply": ply, "cube": cube, "exact": bool(exact), "move_filter": MoveFilter(**values)}
-
-
-def parse_play_defaults(text: str, game: Game) -> dict[str, object]:
-    """`"ply=2,exact=true"` -> {"ply": 2, "exact": True}, checked as td agent options; AgentSpecError if not."""
-    opts = play_default_options("td", text, SPEC_OPTIONS)
-    agent_options(**opts)
-    return opts
-
-
 def load_agent(path: str | Path, game: Game, seed: int | None = None, **options: object) -> TDAgent:
-    """The agent of a td checkpoint ('builtin' = the shipped backgammon network), its play defaults under `options`."""
-    path = BUILTIN if str(path) == "builtin" else Path(path)
+    """The agent of a td checkpoint (`checkpoint_file`: 'builtin' = the shipped network), its play defaults under
+    `options` (converted ones, as `spec_options` gives; their ranges are checked here, on the merged setting)."""
+    path = checkpoint_file(path, game)
     net, head, _, payload = load_checkpoint(path, game)
     defaults = dict(payload.get("extra", {}).get("play_defaults") or {})
     agent = TDAgent(net, head, seed=seed, **agent_options(**{**defaults, **options}))  # type: ignore[arg-type]

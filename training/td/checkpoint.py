@@ -1,4 +1,8 @@
-"""TD checkpoints: the network, config and counts, plus traces and generator state to resume exactly."""
+"""TD checkpoints: the network, config and counts, plus traces and generator state to resume exactly.
+
+`checkpoint_file(arg)` is where a td spec's argument becomes a file: `builtin` is the shipped network
+(BUILTIN, backgammon only), anything else a path. Play defaults are td agent options (training/td/options.py).
+"""
 
 from __future__ import annotations
 
@@ -15,17 +19,33 @@ import torch
 
 from games import Game
 from games import make as make_game
+from games.agent import AgentSpecError
 from training import checkpoints
 from training.td.config import TDConfig
 from training.td.game import start_positions_sha256
 from training.td.heads import Head
 from training.td.learner import TDLambda
 from training.td.network import TDNetwork, copy_as_race, ensemble, input_size, widened, with_inputs
+from training.td.options import parse_play_defaults
 
 KIND = "td"
 ENCODING = 1  # bump when the network input changes meaning
 BUILTIN = Path(__file__).resolve().parents[1] / "data" / "td-backgammon.pt"  # training/data/: the shipped network
 BUILTIN_GAME = "backgammon"
+
+
+def checkpoint_file(arg: str | Path, game: Game | None = None) -> Path:
+    """The file a td spec's argument names: `builtin` is the shipped network (BUILTIN), anything else a path.
+
+    With `game`: AgentSpecError (one line) where `builtin` is asked to play a game other than backgammon.
+    """
+    if str(arg) != "builtin":
+        return Path(arg)
+    if game is not None and game.name != BUILTIN_GAME:
+        raise AgentSpecError(
+            f"td:builtin is a {BUILTIN_GAME} network; train one for {game.name} (selfplay train td) and give td:PATH"
+        )
+    return BUILTIN
 
 
 def _rng_state(rng: random.Random) -> str:
@@ -100,7 +120,7 @@ def load_checkpoint(path: str | Path, game: Game) -> tuple[TDNetwork, Head, TDCo
 
 
 def _is_cube_game(game: Game) -> bool:
-    return bool(getattr(game, "cube", None) or getattr(game, "match_length", 0))
+    return game.cube is not None
 
 
 def _trained_game(path: str | Path, game: Game, options: dict[str, Any]) -> Game:
@@ -130,9 +150,7 @@ def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults:
     `play_defaults` ("ply=2,exact=true") are td agent options stored with it: `td:DEST` plays with them
     unless its spec says otherwise (AgentSpecError for options the agent does not take).
     """
-    from training.td.agent import parse_play_defaults  # the agent module imports this one
-
-    defaults = parse_play_defaults(play_defaults, game)
+    defaults = parse_play_defaults(play_defaults)
     net, _, cfg, payload = load_checkpoint(src, game)
     steps, turns = int(payload["step"]), int(payload["extra"].get("turns", 0))
     trained = net.encoder or game  # its own game's options (features), whatever game it is exported for
@@ -149,9 +167,7 @@ def ensemble_networks(
     read the widest, the narrower ones with its extra units at zero weight (checked: `check_extends`). The
     heads must match. Its game and turn counts are the members' sums: the self-play behind it.
     """
-    from training.td.agent import parse_play_defaults  # the agent module imports this one
-
-    defaults = parse_play_defaults(play_defaults, game)
+    defaults = parse_play_defaults(play_defaults)
     if len(sources) < 2:
         raise ValueError(f"an ensemble needs at least two td networks, got {len(sources)}")
     loaded = [(path, *load_checkpoint(path, game)) for path in sources]

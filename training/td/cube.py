@@ -38,7 +38,7 @@ def probabilities(head: Head, v: np.ndarray) -> Probabilities:
 
 def roller_chance_node(state: State) -> State:
     """The chance node of the player on roll at a cube decision (the board as it stands, any cube)."""
-    return state.apply(cube_action_named(state, "roll" if state.cube_decision == "double" else "take"))
+    return state.apply(cube_action_named(state, "roll" if state.cube.decision == "double" else "take"))
 
 
 def preroll_outputs(net: TDNetwork, head: Head, state: State) -> np.ndarray:

@@ -11,18 +11,31 @@ network's own mean over that turn (`centred_targets`): the fit learns the differ
 which decide its move, and leaves the level of the position alone. The 1-ply value has no dice noise in it and
 sees one roll further, so the fit moves the 0-ply network towards its 1-ply player; later rounds value fresh
 positions with the fitted network (fitted value iteration).
+
+The targets can also be made once and kept (`make_targets`, `save_targets`: .npz of the encoded positions, their
+targets and turns), joined from several processes' files (`load_targets`) and fitted at several step sizes
+(`fit_targets`), each fit written in the shipped form (`write_network`). Entry points: `selfplay train td-distill`
+(selfplay/trainers/td.py; experiments with one network) and the distillation step of the recipe that made
+`td:builtin` (training/td/recipe.py: one process per seed makes targets, then one fit).
 """
 
 from __future__ import annotations
 
 import random
+import zipfile
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from games import Game, State
 from games.base import sample_outcome
+from games.spec import make_game
+from training import checkpoints
+from training.td.checkpoint import KIND, load_checkpoint, save_checkpoint
+from training.td.config import TDConfig
 from training.td.heads import Head
 from training.td.lookahead import (
     afterstates,
@@ -148,7 +161,7 @@ def lookahead_targets(
                 by_mover.setdefault(positions[k][1], []).append(k)
             for mover, group in by_mover.items():
                 if not _rolled_targets(net, head, positions, group, mover, exact, out):
-                    _node_targets(net, head, positions, group, exact, out)
+                    node_targets(net, head, positions, group, exact, out)
     finally:
         net.exact = saved
     return out
@@ -172,7 +185,7 @@ def _rolled_targets(
     return True
 
 
-def _node_targets(
+def node_targets(
     net: TDNetwork, head: Head, positions: Sequence[tuple[State, int]], group: list[int], exact: bool,
     out: np.ndarray,
 ) -> None:  # fmt: skip
@@ -302,3 +315,131 @@ def distill(
         if report:
             report({"round": r + 1, "positions": len(found), "loss": last})
     return net
+
+
+# -- saved targets, fits of them, and the distilled network in the shipped form ---------------------------------
+# (`selfplay train td-distill` and the recipe's distillation, training/td/recipe.py, run these.)
+
+
+@dataclass
+class Targets:
+    """Encoded positions x [N, D], their 1-ply targets [N, n] and the turn index [N] of each (turns in order)."""
+
+    x: np.ndarray
+    targets: np.ndarray
+    turn: np.ndarray
+
+
+def network_game(path: str | Path, spec: str | None = None) -> Game:
+    """The game a td network plays: `spec`, or the network's own game and options (e.g. backgammon,features=hand)."""
+    if spec is None:
+        payload = checkpoints.load(path, kind=KIND)
+        options = payload.get("game_options") or {}
+        spec = ",".join([payload["game"], *(f"{k}={v}" for k, v in options.items())])
+    return make_game(spec)
+
+
+def make_targets(
+    game: Game, net: TDNetwork, head: Head, positions: int, seed: int, exact: bool = True, candidates: int = 1,
+    within: float = 0.0,
+) -> Targets:  # fmt: skip
+    """`positions` afterstates of the network's greedy self-play (`sample_turns`, seeded), encoded, with their
+    1-ply targets (`lookahead_targets`)."""
+    turns = sample_turns(game, net, head, positions, random.Random(seed), exact, candidates, within)
+    found = [q for t in turns for q in t]
+    turn = turn_ids(turns)
+    targets = lookahead_targets(net, head, found, exact)
+    return Targets(encode_positions(net, found), targets, turn)
+
+
+def save_targets(path: str | Path, t: Targets) -> Path:
+    """Write the targets as .npz (x, targets, turn), atomically; returns the path."""
+    path = Path(path)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, x=t.x, targets=t.targets, turn=t.turn)
+    tmp.replace(path)
+    return path
+
+
+def load_targets(paths: Sequence[str | Path], inputs: int, n: int) -> Targets:
+    """Saved targets (`save_targets`), several files joined (each file's turns after the last's); ValueError
+    (one line) for a file that is not one, or for inputs / outputs that are not the network's `inputs` / `n`."""
+    saved = []
+    for f in paths:
+        try:
+            with np.load(f) as d:
+                saved.append({k: d[k] for k in ("x", "targets", "turn")})
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile) as e:
+            raise ValueError(f"{f}: not a file of saved targets (td-distill --save-targets) ({e})") from None
+    x = np.concatenate([d["x"] for d in saved])
+    targets = np.concatenate([d["targets"] for d in saved])
+    offsets = np.cumsum([0] + [int(d["turn"].max()) + 1 for d in saved[:-1]])
+    turn = np.concatenate([d["turn"] + o for d, o in zip(saved, offsets, strict=True)])
+    if x.shape[1] != inputs or targets.shape[1] != n:
+        raise ValueError(
+            f"saved targets: inputs {x.shape[1]} / outputs {targets.shape[1]}, the network has {inputs} / {n}"
+        )
+    return Targets(x, targets, turn)
+
+
+def parse_fits(text: str) -> list[tuple[float, int]] | None:
+    """[(alpha, epochs)] from "A:E,A:E,..." (alpha > 0, epochs >= 1); None if it does not read so."""
+    fits = []
+    for pair in text.split(","):
+        try:
+            a, e = pair.split(":")
+            alpha, epochs = float(a), int(e)
+        except ValueError:
+            return None
+        if not (alpha > 0 and epochs >= 1):
+            return None
+        fits.append((alpha, epochs))
+    return fits
+
+
+def fit_path(out: str | Path, alpha: float, epochs: int) -> Path:
+    """Where the fit at (alpha, epochs) of `fit_targets` goes: OUT with "-aA-eE" before its suffix."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}-a{alpha:g}-e{epochs}{out.suffix}")
+
+
+def fit_targets(
+    init: str | Path, game: Game, t: Targets, fits: Sequence[tuple[float, int]], out: str | Path, fit_seed: int = 0,
+    holdout: float = 0.05, centred: bool = False, optimizer: str = "sgd", batch: int = 32,
+    log: Callable[[str], None] = print,
+) -> list[Path]:  # fmt: skip
+    """Fit a fresh copy of the network `init` to the targets for each (alpha, epochs), shuffled by `fit_seed`, the
+    last `holdout` share of the positions (from a turn's start) kept out and scored; each fitted network is written
+    to `fit_path(out, alpha, epochs)` in the shipped form (`write_network`). Returns those paths."""
+    net, head, cfg, payload = load_checkpoint(init, game)
+    x, targets, turn = t.x, t.targets, t.turn
+    if centred:
+        targets = centred_targets(outputs(net.forward_np(x)), targets, turn)
+    cut = len(x) - int(holdout * len(x))
+    cut = int(np.searchsorted(turn, turn[cut])) if cut < len(x) else cut  # at a turn's start
+    held = (x[cut:], targets[cut:], turn[cut:])
+    log(
+        f"held-out loss of the network as it was: {mean_loss(net, *held[:2]):.4g},"
+        f" its choice agrees with the targets' in {choice_agreement(net, head, *held):.1%} of the turns"
+    )
+    written = []
+    for alpha, epochs in fits:
+        net, head, cfg, payload = load_checkpoint(init, game)
+        last = fit(net, x[:cut], targets[:cut], alpha, epochs, random.Random(fit_seed), batch, optimizer)
+        dest = write_network(fit_path(out, alpha, epochs), net, game, cfg, payload)
+        written.append(dest)
+        log(
+            f"alpha {alpha:g}, {epochs} epochs: loss {last:.4g}, held out {mean_loss(net, *held[:2]):.4g},"
+            f" choice agreement {choice_agreement(net, head, *held):.1%} -> {dest}"
+        )
+    return written
+
+
+def write_network(dest: str | Path, net: TDNetwork, game: Game, cfg: TDConfig, payload: dict) -> Path:
+    """The fitted network in the shipped form, with the source's counts and play defaults (`payload`: the
+    source's checkpoint)."""
+    extra = payload.get("extra") or {}
+    return save_checkpoint(
+        dest, net.encoder or game, net, cfg, int(payload["step"]), int(extra.get("turns", 0)), slim=True,
+        play_defaults=extra.get("play_defaults") or {},
+    )  # fmt: skip

@@ -43,9 +43,10 @@ def game_over_payoff(state: State, player: int) -> float | None:
     """`player`'s payoff of a finished game, in the game's cubeless units; None while the game goes on.
 
     With the doubling cube a game ends at a terminal state or, within a match, at the next game's
-    opening (`state.game_result` set); its payoff is the points won over the cube value (1, 2, 3).
+    opening (`state.cube.game_result` set); its payoff is the points won over the cube value (1, 2, 3).
     """
-    result = getattr(state, "game_result", None)
+    cube = state.cube
+    result = None if cube is None else cube.game_result
     if result is not None:
         points = result.points / result.cube_value
         return points if result.winner == player else -points
@@ -161,7 +162,8 @@ def reply_equity(net: TDNetwork, head: Head, node: State, mover: int) -> float:
 
 def past_cube(state: State) -> State:
     """The state itself, or past a 'roll or double' decision by rolling (1-ply lookahead is cubeless)."""
-    if getattr(state, "cube_decision", None) == "double":
+    cube = state.cube
+    if cube is not None and cube.decision == "double":
         return state.apply(cube_action_named(state, "roll"))
     return state
 

@@ -32,20 +32,21 @@ def play_opening(state, roll=(3, 1)):
 # -- options and facts --------------------------------------------------------------------------
 
 
-def test_cubeless_backgammon_is_unchanged_and_has_the_cubeless_cube_facts():
+def test_cubeless_backgammon_is_unchanged_and_declares_no_cube():
     g = games.make("backgammon")
     assert type(g).__name__ == "Backgammon" and g.options == {"scoring": "gammons"}
     assert (g.num_actions, g.observation_shape, g.max_payoff) == (151, (204,), 3.0)
     s = play_opening(g.initial_state())
-    assert (s.cube_value, s.cube_owner, s.score, s.match_length, s.crawford) == (1, None, (0, 0), 0, False)
-    assert (s.cube_decision, s.double_offered, s.game_number) == (None, False, 0)
+    assert g.cube is None and s.cube is None
+    assert not hasattr(s, "cube_value") and not hasattr(g, "match_length")  # no cube facts to sniff
     assert s.is_chance()  # the cubeless game has no cube decision before a roll
     assert games.make(g.name, **g.options).options == g.options
 
 
 def test_money_and_match_options_are_recorded_and_rebuild_the_game():
     assert MONEY.options == {"scoring": "gammons", "cube": "money", "jacoby": True, "beavers": True}
-    assert (MONEY.num_actions, MONEY.observation_shape, MONEY.match_length, MONEY.cube) == (156, (211,), 0, "money")
+    assert (MONEY.num_actions, MONEY.observation_shape, MONEY.match_length) == (156, (211,), 0)
+    assert MONEY.cube.kind == "money" and MATCH7.cube.kind == "match"
     assert MONEY.max_payoff == 3 * CUBE_LIMIT
     assert MATCH7.options == {"scoring": "gammons", "match": 7}
     assert (MATCH7.max_payoff, MATCH7.match_length, MATCH7.jacoby, MATCH7.beavers) == (1.0, 7, False, False)

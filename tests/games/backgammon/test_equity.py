@@ -144,7 +144,7 @@ def test_met_entries_are_the_published_kazaross_xg2_table():
 
 @pytest.mark.skipif(not MET_XML.exists(), reason="gnubg's copy of the table is not installed")
 def test_met_file_matches_gnubgs_xml():
-    import benchmarks.cube_met_convert as convert  # noqa: PLC0415
+    import tools.cube_met_convert as convert  # noqa: PLC0415
 
     ours = json.loads(Path("games/backgammon/data/met-kazaross-xg2.json").read_text())
     theirs = convert.convert(MET_XML)

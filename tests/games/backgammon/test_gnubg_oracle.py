@@ -7,7 +7,7 @@ import pytest
 import games
 from games.backgammon import REGULAR_ROLLS, encode_position_id
 from games.base import sample_outcome
-from selfplay.gnubg import Gnubg, find_gnubg
+from selfplay.baselines.gnubg import Gnubg, find_gnubg
 
 pytestmark = pytest.mark.skipif(find_gnubg() is None, reason="GNU Backgammon (gnubg) is not installed")
 

@@ -10,8 +10,8 @@ from games.agent import Agent
 from games.backgammon import Backgammon
 from games.backgammon.mat import MatGame, mat_text, play_text
 from games.spec import make_game
+from selfplay.baselines.gnubg import find_gnubg
 from selfplay.cli import main
-from selfplay.gnubg import find_gnubg
 from tests.gnubg_testing import needs_gnubg
 
 

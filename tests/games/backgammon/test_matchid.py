@@ -28,7 +28,7 @@ from games.backgammon.cube import (
     encode_match_id,
 )
 from games.base import sample_outcome
-from selfplay.gnubg import find_gnubg
+from selfplay.baselines.gnubg import find_gnubg
 from tests.gnubg_testing import needs_gnubg
 
 SCRIPT = Path(__file__).parent / "data" / "gnubg_match_ids.py"

@@ -1,7 +1,7 @@
 """Legal decisions against an independent engine: OpenSpiel's checkers, recorded along random games.
 
 The fixture (tests/games/checkers/data/openspiel_checkers_games.json) was written by
-benchmarks/openspiel_checkers_trace.py; it holds, for every step of six random OpenSpiel games
+tools/openspiel_checkers_trace.py; it holds, for every step of six random OpenSpiel games
 chosen for the number of positions with kings, the set of legal (from, to) decisions and the one
 played. Our engine must offer exactly the same decisions at every step, multi-jump continuations
 included, and end each game with the same winner.

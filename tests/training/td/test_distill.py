@@ -12,15 +12,22 @@ from games.backgammon import START_POSITION_ID
 from games.base import sample_outcome
 from training.td import BUILTIN, load_checkpoint
 from training.td.distill import (
-    _node_targets,
     centred_targets,
     choice_agreement,
     distill,
     encode_positions,
     fit,
+    fit_path,
+    fit_targets,
+    load_targets,
     lookahead_targets,
+    make_targets,
+    network_game,
+    node_targets,
+    parse_fits,
     sample_positions,
     sample_turns,
+    save_targets,
 )
 from training.td.lookahead import (
     afterstates,
@@ -65,7 +72,7 @@ def test_targets_from_the_roll_batch_equal_the_node_by_node_ones_to_the_bit():
     node_by_node = np.zeros_like(batched)
     net.exact = True  # as lookahead_targets sets it
     for lo in range(0, len(positions), 16):
-        _node_targets(net, head, positions, list(range(lo, min(lo + 16, len(positions)))), True, node_by_node)
+        node_targets(net, head, positions, list(range(lo, min(lo + 16, len(positions)))), True, node_by_node)
     assert np.array_equal(batched, node_by_node)
 
 
@@ -170,3 +177,26 @@ def test_sample_turns_group_a_turns_candidates_and_count_n_positions_in_all():
         assert all(eq[0] - 0.2 - 1e-6 <= e <= eq[0] + 1e-6 for e in eq)  # the chosen first, the rest within 0.2
     flat = sample_positions(HAND, net, head, 50, random.Random(5), exact=True, candidates=3, within=0.2)
     assert [(a.position_id(), m) for a, m in flat] == [(a.position_id(), m) for t in turns for a, m in t]
+
+
+def test_saved_targets_join_with_each_files_turns_after_the_last_and_a_fit_keeps_the_networks_counts(tmp_path):
+    game = network_game(BUILTIN)  # the shipped network's own game (its input features)
+    assert game.options == games.make("backgammon", features="extended").options
+    net, head, _, payload = load_checkpoint(BUILTIN, game)
+    a, b = (make_targets(game, net, head, 8, seed, exact=True, candidates=2, within=0.1) for seed in (1, 2))
+    files = [save_targets(tmp_path / f"t{i}.npz", t) for i, t in enumerate((a, b))]
+    joined = load_targets(files, net.sizes[0], head.n)
+    assert np.array_equal(joined.x, np.concatenate([a.x, b.x])) and len(joined.x) == 16
+    assert np.array_equal(joined.targets, np.concatenate([a.targets, b.targets]))
+    assert joined.turn.tolist() == [*a.turn.tolist(), *(b.turn + a.turn.max() + 1).tolist()]
+    assert parse_fits("0.01:2,0.1:1") == [(0.01, 2), (0.1, 1)] and parse_fits("0.01") is None
+    (out,) = fit_targets(BUILTIN, game, joined, [(0.001, 1)], tmp_path / "d.pt", holdout=0.25, log=lambda _: None)
+    assert out == fit_path(tmp_path / "d.pt", 0.001, 1) == tmp_path / "d-a0.001-e1.pt"
+    fitted, _, _, written = load_checkpoint(out, game)
+    assert written["step"] == payload["step"] and written["extra"]["play_defaults"] == payload["extra"]["play_defaults"]
+    assert not np.array_equal(fitted.flat, net.flat)
+    (tmp_path / "bad.npz").write_text("not a zip")
+    with pytest.raises(ValueError, match="bad.npz: not a file of saved targets"):
+        load_targets([tmp_path / "bad.npz"], net.sizes[0], head.n)
+    with pytest.raises(ValueError, match="the network has 3 / "):
+        load_targets(files, 3, head.n)

@@ -14,7 +14,7 @@ from training.td.lookahead import afterstates, evaluate_states, game_over_payoff
 from training.td.search import MoveFilter, search_equities, survivors, two_ply
 
 BG = games.make("backgammon")
-TD_75K = Path(__file__).resolve().parents[3] / "models" / "td-gnubg-75k.pt"  # a checkpoint without play defaults
+TD_TINY = Path(__file__).resolve().parents[2] / "data" / "td-hand-tiny.pt"  # a checkpoint without play defaults
 
 
 def test_survivors_keep_at_most_top_within_the_margin_best_first():
@@ -82,11 +82,12 @@ def test_the_filter_searches_deeper_only_the_plays_it_keeps():
 
 
 def test_td_spec_options_build_the_filter_and_two_ply_defaults_to_gnubgs():
-    agent = make_agent(f"td:{TD_75K},ply=2", BG)
+    assert "play_defaults" not in load_checkpoint(TD_TINY, BG)[3]["extra"]  # the defaults below are the agent's own
+    agent = make_agent(f"td:{TD_TINY},ply=2", BG)
     assert (agent.ply, agent.move_filter) == (2, MoveFilter(top=8, within=0.16, top1=2, within1=0.04))
-    agent = make_agent(f"td:{TD_75K},ply=2,top=5,within1=0.1", BG)
+    agent = make_agent(f"td:{TD_TINY},ply=2,top=5,within1=0.1", BG)
     assert agent.move_filter == MoveFilter(top=5, within=0.16, top1=2, within1=0.1)
-    assert make_agent(f"td:{TD_75K},ply=1,top=4", BG).move_filter.top == 4
+    assert make_agent(f"td:{TD_TINY},ply=1,top=4", BG).move_filter.top == 4
 
 
 def test_the_shipped_network_plays_2_ply_with_its_wider_last_filter_unless_told_otherwise():

@@ -17,15 +17,7 @@ from games.base import (
     perft,
     turns,
 )
-from games.registry import load
-
-# One line per game: name -> "package:factory", a Game class or a function of the game's options that
-# returns a Game (imported only when the game is made; the factory's keyword parameters are its options).
-_REGISTRY: dict[str, str] = {
-    "tictactoe": "games.tictactoe:TicTacToe",
-    "backgammon": "games.backgammon:make_backgammon",
-    "checkers": "games.checkers:Checkers",
-}
+from games.registry import GAMES, load  # the table of games: one line per game (games/registry.py)
 
 __all__ = [
     "CHANCE",
@@ -45,12 +37,12 @@ __all__ = [
 
 def names() -> list[str]:
     """Names of the registered games, sorted."""
-    return sorted(_REGISTRY)
+    return sorted(GAMES)
 
 
 def game_factory(name: str) -> Callable[..., Game]:
     """The callable registered under `name` (a Game class or a factory function) that builds it from its options."""
-    return load(_REGISTRY, name, "unknown game", "known games")
+    return load(GAMES, name, "unknown game", "known games")
 
 
 def make(name: str, **options: Any) -> Game:

@@ -9,11 +9,12 @@ while the game stays on the expected path. Agents declare the games they play (`
 Spec options (`kind:ARG,key=value`) are converted by `check_options`, whose one-line
 `AgentSpecError`s every agent kind shares. The spec registry itself is `selfplay.agents`.
 
-Cube decisions (backgammon with `cube="money"` or `match=N`): where `state.cube_decision` is set
-("double": the player on roll chooses `roll` or `double`; "take": the opponent chooses `take`,
-`drop` or `beaver`), `TurnAgent.act` and `RandomAgent.act` ask `agent.cube_action(state)`. Its
-default is the simple cube policy `simple_cube_action`: never double, always take. Agents with a
-cube model (td, gnubg) override it; `evaluate` at a cube decision may fill `Evaluation.cube`.
+Cube decisions (backgammon with `cube="money"` or `match=N`, whose `game.cube` declares the rules):
+where `state.cube.decision` is set ("double": the player on roll chooses `roll` or `double`; "take":
+the opponent chooses `take`, `drop` or `beaver`), `TurnAgent.act` and `RandomAgent.act` ask
+`agent.cube_action(state)`. Its default is the simple cube policy `simple_cube_action`: never double,
+always take. Agents with a cube model (td, gnubg) override it; `evaluate` at a cube decision may fill
+`Evaluation.cube`.
 """
 
 from __future__ import annotations
@@ -98,7 +99,7 @@ class Agent:
         return None
 
     def cube_action(self, state: State) -> int:
-        """The action at a cube decision (`state.cube_decision` set); default: never double, always take."""
+        """The action at a cube decision (`state.cube.decision` set); default: never double, always take."""
         return simple_cube_action(state)
 
     def evaluate_many(self, states: Sequence[State]) -> list[Evaluation | None]:
@@ -179,8 +180,9 @@ class RandomAgent(Agent):
 
 
 def is_cube_decision(state: State) -> bool:
-    """Whether `state` is a cube decision (a game with the doubling cube sets `state.cube_decision`)."""
-    return getattr(state, "cube_decision", None) is not None
+    """Whether `state` is a cube decision (a game with the doubling cube sets `state.cube.decision`)."""
+    cube = state.cube
+    return cube is not None and cube.decision is not None
 
 
 def cube_action_named(state: State, word: str) -> int:
@@ -193,13 +195,14 @@ def cube_action_named(state: State, word: str) -> int:
 
 def simple_cube_action(state: State) -> int:
     """The simple cube policy: never double ('roll'), always take ('take')."""
-    return cube_action_named(state, "roll" if state.cube_decision == "double" else "take")
+    cube = state.cube
+    return cube_action_named(state, "roll" if cube is not None and cube.decision == "double" else "take")
 
 
 def cubeless_only(game: Game) -> str | None:
     """Why an agent without a cube model refuses `game` (None for a game without the doubling cube)."""
-    if getattr(game, "cube", None) or getattr(game, "match_length", 0):
-        kind = "a match" if getattr(game, "match_length", 0) else "money play with the cube"
+    if game.cube is not None:
+        kind = "a match" if game.cube.kind == "match" else "money play with the cube"
         return f"has no cube model and plays cubeless {game.name} only, not {kind} (use td, gnubg, pubeval or random)"
     return None
 

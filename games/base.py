@@ -10,6 +10,8 @@ consumes only what is defined here. Conventions (see docs/DESIGN.md):
   game's absolute, standard one.
 - `current_player` is 0 or 1 at decision nodes, `CHANCE` at chance nodes, `TERMINAL` at the end.
 - States are immutable: `apply` returns a new state.
+- A game with the doubling cube declares its rules as `game.cube` (`CubeRules`) and each state its cube
+  and match facts as `state.cube` (`CubeView`); both are None in a game without the cube.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import operator
 import random
 from abc import ABC, abstractmethod
 from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -81,6 +84,46 @@ class Rolled(NamedTuple):
     afterstates: Afterstates  # its `node` indexes the decision nodes d
 
 
+class GameResult(NamedTuple):
+    """How one game of a cube game ended: the winner, the points scored, 'single'/'gammon'/'backgammon'/'drop', the cube."""
+
+    winner: int
+    points: int
+    kind: str
+    cube_value: int
+
+
+@dataclass(frozen=True, slots=True)
+class CubeRules:
+    """A game's doubling-cube rules, declared as `Game.cube` (None for a game without the cube)."""
+
+    kind: str  # "money" (one game, worth points) or "match" (games played until one player has `match_length` points)
+    match_length: int = 0  # the points a match is played to; 0 in money play
+    jacoby: bool = False  # money: gammons and backgammons count only once the cube has been turned
+    beavers: bool = False  # money: the taker may redouble at once (a beaver), keeping the cube
+    crawford: bool = False  # a match: nobody doubles in the game after a player first reaches match point
+    limit: int = 0  # the highest value the cube may reach
+
+
+@dataclass(frozen=True, slots=True)
+class CubeView:
+    """A state's cube and match facts, declared as `State.cube` (None in a game without the cube)."""
+
+    value: int  # the cube's value: 1, 2, 4, ...
+    owner: int | None  # the player who owns the cube; None while it is centred
+    decision: str | None  # the cube decision to make now: "double" (on roll: roll or double), "take" (take/drop/...)
+    score: tuple[int, int]  # each player's points: the match score, or money play's running session score
+    match_length: int  # the points the match is played to; 0 in money play
+    crawford: bool  # this game is the Crawford game (nobody doubles)
+    game_number: int  # which game of the match this is, from 0
+    game_result: GameResult | None  # the game just ended (a terminal state, or the next game's opening); else None
+
+    @property
+    def double_offered(self) -> bool:
+        """Whether a double awaits the opponent's answer (the decision is "take")."""
+        return self.decision == "take"
+
+
 class Game(ABC):
     """A two-player zero-sum game: its facts and its initial state."""
 
@@ -96,6 +139,7 @@ class Game(ABC):
     record_format: str = "text"  # what `record_text` writes: "text" (a plain listing) or a file format, e.g. "pdn"
     has_move_priority: bool = False  # whether `move_priority` ranks actions (search orders by it only then)
     solvable: bool = False  # small enough for exhaustive minimax: every line searched to the end, no heuristic
+    cube: CubeRules | None = None  # the doubling cube's rules; None for a game without the cube
 
     @property
     def options(self) -> dict[str, Any]:
@@ -265,6 +309,11 @@ class State(ABC):
     """One position of a game, immutable."""
 
     game: Game
+
+    @property
+    def cube(self) -> CubeView | None:
+        """The cube and match facts of this state (games with the doubling cube); None in a game without the cube."""
+        return None
 
     @property
     @abstractmethod

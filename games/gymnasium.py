@@ -23,6 +23,7 @@ from gymnasium import spaces
 
 import games
 from games.base import State, sample_outcome
+from games.registry import GYMNASIUM_IDS
 
 
 class SingleAgentEnv(gymnasium.Env):
@@ -124,18 +125,15 @@ def env(name: str, opponent: str | Any = "random", seed: int | None = None, **kw
     return SingleAgentEnv(name, opponent=opponent, seed=seed, **kwargs)
 
 
-# Gymnasium ids, registered when this module is imported (Gymnasium 1.x has no plugin entry points):
+# Gymnasium ids (the table `GYMNASIUM_IDS` in games/registry.py), registered when this module is imported
+# (Gymnasium 1.x has no plugin entry points):
 #     import gymnasium, games.gymnasium
 #     env = gymnasium.make("selfplay/TicTacToe-v0", opponent="random")
-ENV_IDS = {
-    "selfplay/TicTacToe-v0": "tictactoe",
-    "selfplay/Checkers-v0": "checkers",
-    "selfplay/Backgammon-v0": "backgammon",
-}
+ENV_IDS = GYMNASIUM_IDS
 
 
 def register_envs() -> None:
-    """Register the three games under ENV_IDS (idempotent)."""
+    """Register the games under ENV_IDS (idempotent)."""
     for env_id, name in ENV_IDS.items():
         if env_id not in gymnasium.registry:
             gymnasium.register(id=env_id, entry_point=SingleAgentEnv, kwargs={"name": name})

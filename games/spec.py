@@ -1,13 +1,17 @@
 """Game specs: `NAME[,key=value,...]`, the one syntax for a game and its options everywhere.
 
-`parse_game_spec("backgammon,cube=money,jacoby=false")` -> `("backgammon", {"cube": "money",
-"jacoby": False})`: each value is converted to the type the game's constructor declares for the
-option (bool, int, float, str; `none` for an optional one); an option declared `object` (or not
-annotated, without a default) reaches the game as the text typed, for the game to convert and check. `make_game(text)` builds the game;
-`game_spec(game)` writes the canonical spec back — the name, then every option whose resolved
-value differs from the default game's, in the game's own order — so two spelling of one game
-(`backgammon` and `backgammon,scoring=gammons`) have one identity, and `make_game(game_spec(g))`
-rebuilds `g`. A bad spec is one `GameSpecError` line naming what was wrong and the game's options.
+`GameSpec` is the value: `GameSpec.parse("backgammon,cube=money,jacoby=false")` checks the text
+once (at the edge: the `--game` argument, a stored game) and gives the canonical spec — each value
+converted to the type the game's constructor declares for the option (bool, int, float, str; `none`
+for an optional one; an option declared `object`, or not annotated without a default, reaches the
+game as the text typed, for the game to convert and check), resolved by building the game once.
+`GameSpec.of(game)` is a built game's spec; `spec.make()` builds the game; `str(spec)` is the
+canonical text — the name, then every option whose resolved value differs from the default game's,
+in the game's own order — so two spellings of one game (`backgammon` and
+`backgammon,scoring=gammons`) parse to one equal spec, and `GameSpec.parse(str(s)) == s`. Code
+passes the spec (or the Game) on; text appears only where it is read, stored or printed.
+`make_game(text)` builds a game from text at once (scripts and tests). A bad spec is one
+`GameSpecError` line naming what was wrong and the game's options.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import functools
 import inspect
 import types
 import typing
+from dataclasses import dataclass
 from typing import Any
 
 import games
@@ -121,10 +126,51 @@ def parse_game_spec(text: str) -> tuple[str, dict[str, Any]]:
     return name, options
 
 
-def make_game(text: str, **extra: Any) -> Game:
-    """The game of spec `text` (e.g. 'backgammon,match=7'), `extra` options laid over it; one-line errors."""
-    name, options = parse_game_spec(text)
-    options.update(extra)
+@dataclass(frozen=True)
+class GameSpec:
+    """A game and its options: `parse(text)` and `of(game)` give the canonical spec, `make()` the game, `str()` the text.
+
+    `items` are (option, value) pairs, values in the game's types (resolved: what `game.options` says),
+    only those that differ from the default game's. The spec is hashable and pickles small, so the
+    arena hands it to worker processes and keys its caches by it.
+    """
+
+    name: str
+    items: tuple[tuple[str, Any], ...] = ()
+
+    @classmethod
+    def parse(cls, text: str) -> GameSpec:
+        """The canonical spec of the game `text` names ('backgammon,scoring=gammons' -> backgammon); GameSpecError if bad."""
+        if not isinstance(text, str):
+            parse_game_spec(text)  # raises: not a spec
+        return _parse(text.strip())
+
+    @classmethod
+    def of(cls, game: Game) -> GameSpec:
+        """The canonical spec of a built game: its name and each resolved option that differs from the default game's."""
+        return _of(game.name, tuple(game.options.items()))
+
+    @property
+    def options(self) -> dict[str, Any]:
+        """{option: value} of the options that differ from the default game's."""
+        return dict(self.items)
+
+    def make(self, **extra: Any) -> Game:
+        """The game (a new one each call), `extra` options laid over the spec's; GameSpecError if the game refuses."""
+        return _build(self.name, {**self.options, **extra})
+
+    def with_options(self, **options: Any) -> GameSpec:
+        """The canonical spec of this game with `options` laid over it (e.g. match=7); GameSpecError if the game refuses."""
+        return GameSpec.of(self.make(**options))
+
+    def __str__(self) -> str:
+        return ",".join([self.name, *(f"{k}={format_value(v)}" for k, v in self.items)])
+
+    def __format__(self, format_spec: str) -> str:
+        return format(str(self), format_spec)
+
+
+def _build(name: str, options: dict[str, Any]) -> Game:
     try:
         return games.make(name, **options)
     except ValueError as e:  # the game's own refusal (a value out of range, exclusive options)
@@ -132,21 +178,21 @@ def make_game(text: str, **extra: Any) -> Game:
         raise GameSpecError(f"{message}; options of {name}: {options_text(name)}") from None
 
 
-def game_spec(game: Game) -> str:
-    """The canonical spec of `game`: its name and each resolved option that differs from the default game's."""
-    return _spec(game.name, tuple(game.options.items()))
+@functools.lru_cache(maxsize=256)  # the arena parses each stored game's spec: build each game once
+def _parse(text: str) -> GameSpec:
+    return GameSpec.of(_build(*parse_game_spec(text)))
 
 
 @functools.lru_cache(maxsize=256)  # the arena asks once per game played: build the default game once
-def _spec(name: str, options: tuple[tuple[str, Any], ...]) -> str:
+def _of(name: str, options: tuple[tuple[str, Any], ...]) -> GameSpec:
     defaults = games.make(name).options
-    changed = [f"{k}={format_value(v)}" for k, v in options if k not in defaults or defaults[k] != v]
-    return ",".join([name, *changed])
+    return GameSpec(name, tuple((k, v) for k, v in options if k not in defaults or defaults[k] != v))
 
 
-def canonical(text: str) -> str:
-    """The canonical spec of the game `text` names ('backgammon,scoring=gammons' -> 'backgammon')."""
-    return game_spec(make_game(text))
+def make_game(text: str, **extra: Any) -> Game:
+    """The game of spec `text` (e.g. 'backgammon,match=7'), `extra` options laid over it; one-line errors."""
+    name, options = parse_game_spec(text)
+    return _build(name, {**options, **extra})
 
 
 def has_option(name: str, key: str) -> bool:
@@ -155,10 +201,9 @@ def has_option(name: str, key: str) -> bool:
 
 
 __all__ = [
+    "GameSpec",
     "GameSpecError",
-    "canonical",
     "format_value",
-    "game_spec",
     "has_option",
     "make_game",
     "option_types",

@@ -1,9 +1,10 @@
 """The agent registry: spec strings name agents, `make_agent("minimax", game, seed=0)` builds them.
 
 A spec is `kind` or `kind:ARG,key=value,...` — an optional positional argument (a path, say)
-and options. The same strings work everywhere (arena, play, CLI). Each kind is registered in
-`AGENT_KINDS` as "module:Class", a `games.agent.Agent` subclass with `from_spec`; its module is
-imported only when such an agent is made, so listing kinds loads no learner. The registry
+and options. The same strings work everywhere (arena, play, CLI); `AgentSpec.parse` reads one once,
+where it comes in, and `make_agent` takes the `AgentSpec` (or the text, parsed there). Each kind is registered in
+`AGENT_KINDS` (selfplay/registry.py) as "module:Class", a `games.agent.Agent` subclass with
+`from_spec`; its module is imported only when such an agent is made, so listing kinds loads no learner. The registry
 refuses a spec for a game the agent does not play (`Agent.unsupported`) before building it.
 The agent contract itself lives in `games/agent.py`, below every layer that implements it.
 """
@@ -12,15 +13,18 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+from dataclasses import dataclass
 from pathlib import Path
 
 from games import Game
 from games.agent import Agent, AgentSpecError, Evaluation, RandomAgent, TurnAgent, check_options
 from mcts.minimax import GameTooLargeError, MinimaxAgent
+from selfplay.registry import AGENT_KINDS  # the table of agent kinds: one line per kind (selfplay/registry.py)
 
 __all__ = [
     "AGENT_KINDS",
     "Agent",
+    "AgentSpec",
     "AgentSpecError",
     "Evaluation",
     "GameTooLargeError",
@@ -31,49 +35,64 @@ __all__ = [
     "agent_name",
     "check_options",
     "make_agent",
-    "parse_spec",
     "spec_identity",
 ]
 
-# One line per kind: kind -> "module:Class" (imported when the agent is made), or the class itself.
-AGENT_KINDS: dict[str, str | type[Agent]] = {
-    "random": "games.agent:RandomAgent",
-    "minimax": "mcts.minimax:MinimaxAgent",
-    "alphabeta": "selfplay.alphabeta:AlphaBetaAgent",
-    "mcts": "selfplay.mcts_agent:MCTSAgent",
-    "tabular": "training.tabular.agent:TabularAgent",
-    "pubeval": "selfplay.pubeval:PubevalAgent",
-    "gnubg": "selfplay.gnubg:GnubgAgent",
-    "td": "training.td.agent:TDAgent",
-    "az": "training.alphazero.agent:AZAgent",
-    "dqn": "training.dqn.agent:DQNAgent",
-    "reinforce": "training.pg.agent:ReinforceAgent",
-    "ppo": "training.pg.agent:PPOAgent",
-}
 
+@dataclass(frozen=True)
+class AgentSpec:
+    """An agent spec: its kind, positional argument (a path, say) and options, as text, read once by `parse`.
 
-def parse_spec(spec: str) -> tuple[str, str | None, dict[str, str]]:
-    """Split 'kind:ARG,key=value' into (kind, ARG or None, {key: value}); AgentSpecError on empty parts."""
-    if not isinstance(spec, str) or not spec.strip():
-        raise AgentSpecError(f"empty agent spec; known kinds: {', '.join(sorted(AGENT_KINDS))}")
-    kind, colon, rest = spec.strip().partition(":")
+    `str(spec)` is the text it was parsed from, stripped: the agent's name in the arena (two spellings
+    of one agent stay two names, as they are stored), parsed back to an equal spec. A spec built from its
+    parts writes itself `kind[:ARG][,key=value...]`. The options stay text: each kind converts and checks
+    its own (`check_options`) when it is made.
+    """
+
+    kind: str
     arg: str | None = None
-    options: dict[str, str] = {}
-    if colon and not rest.strip():
-        raise AgentSpecError(f"agent spec {spec!r} ends in ':'; give ARG or key=value after it, or drop the ':'")
-    for item in (part.strip() for part in rest.split(",")) if rest else ():
-        if not item:
-            raise AgentSpecError(f"agent spec {spec!r} has an empty option (two commas, or a trailing comma)")
-        if "=" in item:
-            key, _, value = item.partition("=")
-            if not key.strip() or not value.strip():
-                raise AgentSpecError(f"agent spec {spec!r}: option {item!r} needs key=value")
-            options[key.strip()] = value.strip()
-        elif arg is None:
-            arg = item
-        else:
-            raise AgentSpecError(f"agent spec {spec!r} has two positional arguments ({arg!r}, {item!r})")
-    return kind, arg, options
+    items: tuple[tuple[str, str], ...] = ()  # (key, value) options in the order given
+    text: str = ""  # the spec as written (filled in from the parts when empty)
+
+    def __post_init__(self) -> None:
+        if not self.text:
+            parts = ([self.arg] if self.arg is not None else []) + [f"{k}={v}" for k, v in self.items]
+            object.__setattr__(self, "text", self.kind + (":" + ",".join(parts) if parts else ""))
+
+    @classmethod
+    def parse(cls, text: str) -> AgentSpec:
+        """Split 'kind:ARG,key=value' into kind, ARG (or None) and options; AgentSpecError on empty parts."""
+        if not isinstance(text, str) or not text.strip():
+            raise AgentSpecError(f"empty agent spec; known kinds: {', '.join(sorted(AGENT_KINDS))}")
+        kind, colon, rest = text.strip().partition(":")
+        arg: str | None = None
+        options: dict[str, str] = {}
+        if colon and not rest.strip():
+            raise AgentSpecError(f"agent spec {text!r} ends in ':'; give ARG or key=value after it, or drop the ':'")
+        for item in (part.strip() for part in rest.split(",")) if rest else ():
+            if not item:
+                raise AgentSpecError(f"agent spec {text!r} has an empty option (two commas, or a trailing comma)")
+            if "=" in item:
+                key, _, value = item.partition("=")
+                if not key.strip() or not value.strip():
+                    raise AgentSpecError(f"agent spec {text!r}: option {item!r} needs key=value")
+                options[key.strip()] = value.strip()
+            elif arg is None:
+                arg = item
+            else:
+                raise AgentSpecError(f"agent spec {text!r} has two positional arguments ({arg!r}, {item!r})")
+        return cls(kind, arg, tuple(options.items()), text.strip())
+
+    @property
+    def options(self) -> dict[str, str]:
+        """{key: value} of the options, as text."""
+        return dict(self.items)
+
+    def __str__(self) -> str:
+        return self.text
+
+    def __format__(self, format_spec: str) -> str:
+        return format(self.text, format_spec)
 
 
 def agent_class(kind: str) -> type[Agent]:
@@ -87,16 +106,18 @@ def agent_class(kind: str) -> type[Agent]:
     return getattr(importlib.import_module(module_name), class_name)
 
 
-def make_agent(spec: str, game: Game, seed: int | None = None) -> Agent:
-    """The agent named by `spec` for `game`, seeded; AgentSpecError for unknown or bad specs or the wrong game."""
-    kind, arg, options = parse_spec(spec)
-    cls = agent_class(kind)
+def make_agent(spec: AgentSpec | str, game: Game, seed: int | None = None) -> Agent:
+    """The agent named by `spec` (text is parsed here, once) for `game`, seeded; AgentSpecError for unknown or bad
+    specs or the wrong game."""
+    if not isinstance(spec, AgentSpec):
+        spec = AgentSpec.parse(spec)
+    cls = agent_class(spec.kind)
     reason = cls.unsupported(game)
     if reason is not None:
-        raise AgentSpecError(f"agent {kind!r} {reason}")
-    agent = cls.from_spec(game, seed, arg, options)
-    agent.spec = spec.strip()
-    checkpoint = agent.checkpoint_path or arg  # td:builtin names a shipped file through checkpoint_path
+        raise AgentSpecError(f"agent {spec.kind!r} {reason}")
+    agent = cls.from_spec(game, seed, spec.arg, spec.options)
+    agent.spec = str(spec)
+    checkpoint = agent.checkpoint_path or spec.arg  # the file it loaded (an agent may resolve its argument to one)
     agent.identity = spec_identity(agent.spec, None if checkpoint is None else str(checkpoint))
     return agent
 

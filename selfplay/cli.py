@@ -1,4 +1,4 @@
-"""The `selfplay` command: one sub-command per module in `COMMANDS`."""
+"""The `selfplay` command: one sub-command per module in `COMMANDS` (selfplay/registry.py)."""
 
 from __future__ import annotations
 
@@ -8,19 +8,7 @@ import sqlite3
 import sys
 from collections.abc import Sequence
 
-# One line per sub-command module; each has `register(subparsers)` that adds its parser
-# and sets `func` (called with the parsed args, returns an exit status).
-COMMANDS = (
-    "selfplay.commands.games",
-    "selfplay.commands.arena",
-    "selfplay.commands.ratings",
-    "selfplay.commands.play",
-    "selfplay.commands.bench",
-    "selfplay.commands.solve",
-    "selfplay.commands.train",
-    "selfplay.commands.plot",
-    "selfplay.commands.analyze",
-)
+from selfplay.registry import COMMANDS  # one line per sub-command module (selfplay/registry.py)
 
 
 def build_parser() -> argparse.ArgumentParser:

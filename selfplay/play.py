@@ -19,8 +19,9 @@ from typing import IO
 
 import games
 from games import IllegalActionError, NotationError, State
+from games.agent import Evaluation, is_cube_decision
 from games.base import sample_outcome
-from games.spec import make_game
+from games.spec import GameSpec
 from selfplay.agents import Agent, AgentSpecError, make_agent
 from training.run import atomic_write
 
@@ -194,22 +195,24 @@ class PlaySession:
         self.state = self.state.apply(action)
         self.steps.append(action)
         self.board_fresh = False
-        if not self.state.is_terminal() and getattr(self.state, "game_number", 0) != getattr(before, "game_number", 0):
+        if not self.state.is_terminal() and _game_number(self.state) != _game_number(before):
             self.game_start = len(self.steps)  # the last play belongs to the game that ended: not marked
             self.announce_game(self.state)
 
     def announce_game(self, state: State) -> None:
         """A match's game is over (`state` is the next game's opening): who won how many points, the score."""
-        result = getattr(state, "game_result", None)
+        cube = state.cube
+        assert cube is not None  # a new game of a match: a game with the cube
+        result = cube.game_result
         names = [s.name for s in self.seats]
         if result is not None:
             pts = f"{result.points} point{'s' if result.points != 1 else ''}"
             how = "the opponent dropped" if result.kind == "drop" else result.kind
-            self.say(self._bold(f"game {state.game_number} over: {names[result.winner]} wins {pts} ({how})"))
-        score = getattr(state, "score", (0, 0))
-        crawford = " — the Crawford game (no doubling)" if getattr(state, "crawford", False) else ""
-        self.say(f"match to {getattr(state, 'match_length', 0)}: {names[0]} {score[0]}, {names[1]} {score[1]}; "
-                 f"game {state.game_number + 1} begins{crawford}")  # fmt: skip
+            self.say(self._bold(f"game {cube.game_number} over: {names[result.winner]} wins {pts} ({how})"))
+        score = cube.score
+        crawford = " — the Crawford game (no doubling)" if cube.crawford else ""
+        self.say(f"match to {cube.match_length}: {names[0]} {score[0]}, {names[1]} {score[1]}; "
+                 f"game {cube.game_number + 1} begins{crawford}")  # fmt: skip
 
     def chance_step(self) -> None:
         """Roll (or, with --manual-dice, ask for) the chance outcome."""
@@ -244,7 +247,7 @@ class PlaySession:
         if self.delay:
             time.sleep(self.delay)
         turn_start = self.state
-        if getattr(turn_start, "cube_decision", None) is not None:  # one word, and no board: nothing moved
+        if is_cube_decision(turn_start):  # one word, and no board: nothing moved
             info = seat.agent.evaluate(turn_start)
             a = seat.agent.act(turn_start)
             self.step(a)
@@ -283,7 +286,7 @@ class PlaySession:
         while self.state.current_player == player and not self.state.is_terminal():
             partial = len(self.steps) - self.turn_starts[-1]
             prompt = f"{seat.name} to move" + (" (continue)" if partial else "") + "> "
-            if getattr(self.state, "cube_decision", None) is not None:  # the words the cube decision takes
+            if is_cube_decision(self.state):  # the words the cube decision takes
                 words = " or ".join(self.state.action_to_string(a) for a in self.state.legal_actions())
                 prompt = f"{seat.name}: {words}> "
             line = self.ask(prompt)
@@ -296,7 +299,7 @@ class PlaySession:
             elif word == "quit":
                 raise Quit
             elif word == "resign":
-                what = " the match" if getattr(self.state, "match_length", 0) else ""
+                what = " the match" if self.state.cube is not None and self.state.cube.match_length else ""
                 self.result_note = f"{seat.name} resigns{what}; {self.seats[1 - player].name} wins"
                 raise Resign
             elif word == "moves":
@@ -364,7 +367,7 @@ class PlaySession:
             self.say("no agent to ask for a hint in a game between two humans")
             return
         info = agent.evaluate(self.state)
-        if getattr(self.state, "cube_decision", None) is not None:
+        if is_cube_decision(self.state):
             self.cube_hint(agent, info)
             return
         if info is not None and info.turns:
@@ -384,17 +387,17 @@ class PlaySession:
             state = state.apply(a)
         self.say(f"hint: {self.state.turn_to_string(actions)}{evaluation}")
 
-    def cube_hint(self, agent: Agent, info: object) -> None:
+    def cube_hint(self, agent: Agent, info: Evaluation | None) -> None:
         """The hint at a cube decision: the agent's cube equities and proper action, else its choice."""
-        cube = getattr(info, "cube", None)
+        cube = info.cube if info is not None else None
         if cube:
-            units = getattr(info, "cube_units", "") or "equity"
+            units = info.cube_units or "equity"
             unit = {"points": "points, cubeful", "mwc": "match-winning chance"}.get(units, units)
             self.say(f"hint ({unit}, from the doubler's side):")
             for key, value in cube.items():
                 shown = f"{100 * value:.1f}%" if units == "mwc" else f"{value:+.3f}"
                 self.say(f"  {key:<16} {shown}")
-            decision = getattr(info, "cube_decision", "")
+            decision = info.cube_decision
             if decision:
                 self.say(f"  proper cube action: {decision}")
             self.say(f"  {agent.spec or agent.name} plays: {self.state.action_to_string(agent.act(self.state))}")
@@ -490,12 +493,17 @@ def describe_evaluation(agent: Agent, state: State) -> str:
     return f"  ({'; '.join(parts)})" if parts else ""
 
 
-def cube_equities_text(info: object) -> str:
+def cube_equities_text(info: Evaluation | None) -> str:
     """'no double 48.7%, double/take 41.8%, double/drop 59.9%' (match-winning chances) or points, from
     an evaluation's cube equities (the doubler's view); '' when it has none."""
-    cube = getattr(info, "cube", None) or {}
-    mwc = getattr(info, "cube_units", "") == "mwc"
+    cube = (info.cube if info is not None else None) or {}
+    mwc = info is not None and info.cube_units == "mwc"
     return ", ".join(f"{k.replace(', ', '/')} " + (f"{100 * v:.1f}%" if mwc else f"{v:+.3f}") for k, v in cube.items())
+
+
+def _game_number(state: State) -> int:
+    """Which game of a match `state` is in (`state.cube`), from 0; 0 in a game without the cube."""
+    return 0 if state.cube is None else state.cube.game_number
 
 
 def make_opponent(game: games.Game, spec: str | None, seed: int | None) -> Agent:
@@ -512,7 +520,7 @@ def make_opponent(game: games.Game, spec: str | None, seed: int | None) -> Agent
 
 
 def build_session(
-    game_name: str,
+    game_spec: GameSpec,
     opponent: str | None,
     you: str,
     seed: int | None,
@@ -525,7 +533,7 @@ def build_session(
     stdout: IO[str],
 ) -> PlaySession:
     """A session from the command line's choices (bad choices raise ValueError)."""
-    game = make_game(game_name)
+    game = game_spec.make()
     start = game.parse_position(start_text) if start_text else None
     if watch:
         if len(watch) != 2:

@@ -16,7 +16,7 @@ def one_torch_thread():
 @pytest.fixture(scope="module")
 def gnubg():
     """One GNU Backgammon process per test module (skips the test without gnubg)."""
-    from selfplay.gnubg import Gnubg, find_gnubg
+    from selfplay.baselines.gnubg import Gnubg, find_gnubg
 
     if find_gnubg() is None:
         pytest.skip("GNU Backgammon (gnubg) is not installed")

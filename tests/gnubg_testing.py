@@ -2,6 +2,6 @@
 
 import pytest
 
-from selfplay.gnubg import find_gnubg
+from selfplay.baselines.gnubg import find_gnubg
 
 needs_gnubg = pytest.mark.skipif(find_gnubg() is None, reason="GNU Backgammon (gnubg) is not installed")

@@ -37,11 +37,11 @@ def test_wheel_installs_and_runs_in_a_fresh_venv(tmp_path):
         [
             py,
             "-c",
-            "import games, importlib.resources as r; print(games.__file__); print(len(list(r.files('games').joinpath('data').iterdir()))); print(r.files('selfplay').joinpath('data/pubeval_weights.tsv').is_file())",
+            "import games, importlib.resources as r; print(games.__file__); print(len([*r.files('games.checkers').joinpath('data').iterdir(), *r.files('games.backgammon').joinpath('data').iterdir()])); print(r.files('selfplay.baselines').joinpath('data/pubeval_weights.tsv').is_file())",
         ],
         cwd=tmp_path,
         env=env,
         text=True,
     ).split()
     assert where[0].startswith(str(site)), where  # imported from the wheel, not the checkout
-    assert int(where[1]) >= 1 and where[2] == "True"  # the data files shipped (checkers ballots, pubeval weights)
+    assert int(where[1]) >= 2 and where[2] == "True"  # the data files shipped (checkers ballots, MET, pubeval weights)

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from typing import NamedTuple
 
 import numpy as np
 
@@ -63,6 +62,9 @@ from games.backgammon.state import (
 from games.base import (
     CHANCE,
     TERMINAL,
+    CubeRules,
+    CubeView,
+    GameResult,
     IllegalActionError,
     NotationError,
     State,
@@ -90,15 +92,6 @@ DEFAULT_BEAVERS = True
 
 _TRUE = ("true", "yes", "on", "1")
 _FALSE = ("false", "no", "off", "0")
-
-
-class GameResult(NamedTuple):
-    """How one game ended: the winner, the points scored, 'single'/'gammon'/'backgammon'/'drop', the cube."""
-
-    winner: int
-    points: int
-    kind: str
-    cube_value: int
 
 
 def _bool_option(name: str, value: object, default: bool) -> bool:
@@ -142,10 +135,17 @@ class CubeBackgammon(Backgammon):
         if match is not None and (jacoby is not None or beavers is not None):
             raise ValueError("backgammon options jacoby and beavers are for money play (cube='money'), not matches")
         self.scoring = scoring
-        self.cube = "money" if match is None else None
         self.match_length = 0 if match is None else _match_option(match)
         self.jacoby = self.match_length == 0 and _bool_option("jacoby", jacoby, DEFAULT_JACOBY)
         self.beavers = self.match_length == 0 and _bool_option("beavers", beavers, DEFAULT_BEAVERS)
+        self.cube = CubeRules(
+            kind="match" if self.match_length else "money",
+            match_length=self.match_length,
+            jacoby=self.jacoby,
+            beavers=self.beavers,
+            crawford=self.match_length > 0,
+            limit=CUBE_LIMIT,
+        )
         per_cube = 3.0 if scoring == "gammons" else 1.0
         self.max_payoff = 1.0 if self.match_length else per_cube * CUBE_LIMIT
         self._set_features(features)
@@ -506,6 +506,20 @@ class CubeState(BackgammonState):
     __slots__ = ("cube_value", "cube_owner", "score", "crawford", "game_number", "cube_decision", "game_result")
 
     # -- facts ----------------------------------------------------------------------------------
+
+    @property
+    def cube(self) -> CubeView:
+        """The cube and match facts of this state (see `games.base.CubeView`)."""
+        return CubeView(
+            self.cube_value,
+            self.cube_owner,
+            self.cube_decision,
+            self.score,
+            self.game.match_length,
+            self.crawford,
+            self.game_number,
+            self.game_result,
+        )
 
     @property
     def match_length(self) -> int:

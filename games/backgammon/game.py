@@ -50,12 +50,6 @@ class Backgammon(Game):
 
     player_names = ("X", "O")
 
-    # The cubeless game's cube facts (cube and match games override them: games/backgammon/cube.py).
-    cube: str | None = None
-    match_length = 0
-    jacoby = False
-    beavers = False
-
     def __init__(
         self,
         scoring: str = "gammons",
@@ -133,7 +127,8 @@ class Backgammon(Game):
         """`player`'s exact cubeless expected payoff from the one-sided bear-off database (games/backgammon/bearoff.py),
         at a roll still to come when both sides are home and have borne off a checker (so no gammon is left)."""
         on_roll = state._turn
-        if not (state.is_chance() or getattr(state, "cube_decision", None) == "double") or on_roll not in (0, 1):
+        cube = state.cube
+        if not (state.is_chance() or (cube is not None and cube.decision == "double")) or on_roll not in (0, 1):
             return None
         first, second = state.boards[on_roll], state.boards[1 - on_roll]
         if not (first[0] and second[0]) or any(first[7:26]) or any(second[7:26]):
@@ -353,5 +348,3 @@ class Backgammon(Game):
         if len(dice) != 2 or not all(isinstance(d, int) and 1 <= d <= 6 for d in dice):
             raise ValueError(f"dice must be two ints 1..6, got {dice!r}")
         return BackgammonState.after_roll(self, boards, player, dice[0], dice[1])
-
-

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 from games import Game, State
 from games.backgammon.cube import BEAVER, DOUBLE, DROP, ROLL, TAKE
-from games.backgammon.state import PASS
+from games.backgammon.state import PASS, game_number
 from games.base import split_turns
 
 LEFT_WIDTH = 27  # gnubg: "%3d) %-27s " for the left column, so the right one starts at column 33
@@ -68,9 +68,9 @@ def game_items(start: State, actions: Sequence[int]) -> list[tuple[int, str]]:
         if turn_start.is_chance():
             continue
         mover, first = turn_start.current_player, turn[0]
-        decision = getattr(turn_start, "cube_decision", None)
-        if decision is not None:
-            cube = turn_start.cube_value
+        view = turn_start.cube
+        if view is not None and view.decision is not None:
+            cube = view.value
             text = {ROLL: None, DOUBLE: f" Doubles => {2 * cube}", TAKE: " Takes", DROP: " Drops",
                     BEAVER: f" Beavers => {4 * cube}"}[first]  # fmt: skip
             if text is not None:
@@ -128,10 +128,10 @@ def _game_end(start: State, actions: Sequence[int]) -> tuple[int, int] | None:
     state = start
     for a in actions:
         state = state.apply(a)
-    next_game = getattr(state, "game_number", 0) != getattr(start, "game_number", 0)
+    next_game = game_number(state) != game_number(start)
     if not (state.is_terminal() or next_game):
         return None
-    result = getattr(state, "game_result", None)
+    result = None if state.cube is None else state.cube.game_result
     if result is not None:
         return int(result.winner), int(result.points)
     r = state.returns()  # the cubeless game: its payoff
@@ -218,8 +218,9 @@ def read_mat(text: str, game: Game) -> tuple[tuple[str, str], list[tuple[State, 
     if header is None:
         raise ValueError("not a .mat file: no 'N point match' line")
     length = int(lines[header].split()[0])
-    if length != getattr(game, "match_length", 0):
-        raise ValueError(f"the file is a {length}-point match; the game is {getattr(game, 'match_length', 0)}")
+    match_length = 0 if game.cube is None else game.cube.match_length
+    if length != match_length:
+        raise ValueError(f"the file is a {length}-point match; the game is {match_length}")
     names = ("", "")
     games_: list[tuple[State, list[int]]] = []
     state = game.initial_state()
@@ -251,7 +252,7 @@ def read_mat(text: str, game: Game) -> tuple[tuple[str, str], list[tuple[State, 
         for player, item in enumerate(split_columns(line)):
             where = f"game {number}, line {i}"
             if item.lower().startswith("win"):
-                if not (state.is_terminal() or getattr(state, "game_number", 0) != getattr(start, "game_number", 0)):
+                if not (state.is_terminal() or game_number(state) != game_number(start)):
                     raise ValueError(f"{where}: game {number} ends by resignation ({item!r}), which selfplay's "
                                      "engine has no action for; the games before it read")  # fmt: skip
                 continue
@@ -271,7 +272,7 @@ def read_mat(text: str, game: Game) -> tuple[tuple[str, str], list[tuple[State, 
             if m is None:
                 raise ValueError(f"{where}: cannot read {item!r}")
             d1, d2 = int(m.group(1)), int(m.group(2))
-            if getattr(state, "cube_decision", None) == "double" and state.current_player == player:
+            if state.cube is not None and state.cube.decision == "double" and state.current_player == player:
                 state, steps = state.apply(ROLL), steps + [ROLL]
             if not state.is_chance():
                 raise ValueError(f"{where}: a roll where no roll is due")

@@ -307,6 +307,12 @@ def start_text(state: BackgammonState) -> str:
     return pid
 
 
+def game_number(state: State) -> int:
+    """Which game of a match `state` is in, from 0 (`state.cube.game_number`); 0 in a game without the cube."""
+    cube = state.cube
+    return 0 if cube is None else cube.game_number
+
+
 def split_games(start: State, actions: Sequence[int]) -> list[tuple[State, list[int]]]:
     """Cut a match's steps from `start` into its games: [(state at the game's start, that game's steps)].
 
@@ -318,7 +324,7 @@ def split_games(start: State, actions: Sequence[int]) -> list[tuple[State, list[
     for a in actions:
         nxt = state.apply(a)
         steps.append(a)
-        if nxt.game_number != state.game_number:
+        if game_number(nxt) != game_number(state):
             out.append((first, steps))
             first, steps = nxt, []
         state = nxt
@@ -457,17 +463,6 @@ class BackgammonState(State):
     """A backgammon position: both sides' checkers, who is to move or roll, and the unused dice."""
 
     __slots__ = ("game", "boards", "_player", "_turn", "dice", "_left", "_legal", "_blk")
-
-    # The cube facts of a cubeless state (cube and match states have their own: games/backgammon/cube.py).
-    cube_value = 1
-    cube_owner: int | None = None
-    score = (0, 0)
-    match_length = 0
-    crawford = False
-    cube_decision: str | None = None
-    double_offered = False
-    game_number = 0
-    game_result = None
 
     def __init__(
         self,

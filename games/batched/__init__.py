@@ -16,24 +16,17 @@ from typing import Any
 
 from games.base import State
 from games.batched.base import BatchedGame
-from games.registry import load
-
-# One line per game: name -> "module:Class" (imported only when made).
-_REGISTRY: dict[str, str] = {
-    "tictactoe": "games.tictactoe.batched:BatchedTicTacToe",
-    "checkers": "games.checkers.batched:BatchedCheckers",
-    "backgammon": "games.backgammon.batched:BatchedBackgammon",
-}
+from games.registry import BATCHED, load  # the table of batched engines: one line per game (games/registry.py)
 
 
 def names() -> list[str]:
     """Names of the games with a batched engine, sorted."""
-    return sorted(_REGISTRY)
+    return sorted(BATCHED)
 
 
 def engine_class(name: str) -> type[BatchedGame]:
     """The batched engine class registered under `name`."""
-    return load(_REGISTRY, name, "no batched engine for game", "batched games")
+    return load(BATCHED, name, "no batched engine for game", "batched games")
 
 
 def make(name: str, n: int, seed: int | None = None, auto_reset: bool = False, **options: Any) -> BatchedGame:

@@ -33,7 +33,7 @@ DEFAULT_LUCK_AGENTS: tuple[str, ...] = ("gnubg:ply=0", "td:builtin,ply=0")  # gn
 
 def default_agent_specs(game_name: str, luck: bool = False) -> tuple[str, ...]:
     """The specs to try, best first, for analysing (or, with `luck`, valuing the rolls of) a game."""
-    from selfplay.gnubg import find_gnubg
+    from selfplay.baselines.gnubg import find_gnubg
 
     specs = DEFAULT_LUCK_AGENTS if luck else DEFAULT_AGENTS.get(game_name, ())
     if find_gnubg() is None:

@@ -26,7 +26,7 @@ from typing import Any
 
 import games
 from games import Game, State
-from games.agent import Agent, Evaluation
+from games.agent import Agent, Evaluation, is_cube_decision
 from games.base import apply_all, split_turns
 
 MARKS = ("doubtful", "bad", "very bad")
@@ -281,7 +281,7 @@ def analyse(
             continue
         candidates = games.turns(turn_start, distinct=True)
         mover = turn_start.current_player
-        if getattr(turn_start, "cube_decision", None) is not None:
+        if is_cube_decision(turn_start):
             cube_values = score_cube(agent, turn_start, candidates)
             if cube_values is None:
                 skipped_cube += 1
@@ -339,14 +339,14 @@ def score_cube(agent: Agent, state: State, candidates: Sequence[games.Turn]) -> 
     2p - 1, the match's payoff scale.
     """
     ev = agent.evaluate(state)
-    cube = getattr(ev, "cube", None) if ev is not None else None
+    cube = ev.cube if ev is not None else None
     needed = ("no double", "double, take", "double, drop")
     if not cube or any(k not in cube for k in needed):
         return None
-    e = {k: (2 * cube[k] - 1 if getattr(ev, "cube_units", "") == "mwc" else cube[k]) for k in needed}
+    e = {k: (2 * cube[k] - 1 if ev.cube_units == "mwc" else cube[k]) for k in needed}
     doubler = {"roll": e["no double"], "double": min(e["double, take"], e["double, drop"])}
     taker = {"take": -e["double, take"], "beaver": -e["double, take"], "drop": -e["double, drop"]}
-    table = doubler if state.cube_decision == "double" else taker
+    table = doubler if state.cube.decision == "double" else taker
     return [table[state.action_to_string(t.actions[0])] for t in candidates]
 
 

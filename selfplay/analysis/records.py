@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from games import Game, State
-from games.spec import make_game
+from games.spec import GameSpec
 
 if TYPE_CHECKING:
     from selfplay.arena.store import StoredGame
@@ -58,8 +58,9 @@ def names_from_tags(game: Game, tags: dict[str, str]) -> tuple[str, str]:
     return out[0], out[1]
 
 
-def read_records(path: str | Path, game_name: str | None = None) -> list[GameRecord]:
-    """Every game in a record file; ValueError with one line for a file that is not one."""
+def read_records(path: str | Path, game: GameSpec | None = None) -> list[GameRecord]:
+    """Every game in a record file, read as `game` (default: the game the text looks like); ValueError with one
+    line for a file that is not one."""
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"{p} is a folder; give a game record file")
@@ -71,17 +72,17 @@ def read_records(path: str | Path, game_name: str | None = None) -> list[GameRec
     text = data.decode("utf-8", errors="replace")
     if not text.strip():
         raise ValueError(f"{p} is empty: no game to analyse")
-    name = game_name or sniff_game(text)
-    game = make_game(name)
+    name = str(game) if game is not None else sniff_game(text)  # the spec as the file's tags spell it
+    played = (game or GameSpec.parse(name)).make()
     try:
-        records = game.parse_records(text)
+        records = played.parse_records(text)
     except ValueError as e:
         first = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise type(e)(f"{p}: not a readable {name} record: {first}") from None
     out = []
     for i, (start, actions, tags) in enumerate(records, 1):
         label = str(p) if len(records) == 1 else f"{p}, game {i}"
-        out.append(GameRecord(game, start, list(actions), tags, label, names_from_tags(game, tags)))
+        out.append(GameRecord(played, start, list(actions), tags, label, names_from_tags(played, tags)))
     return out
 
 
@@ -95,7 +96,7 @@ def stored_record(db: str | Path, game_id: int) -> GameRecord:
         stored = store.game(game_id)
     if stored is None:
         raise ValueError(f"{db} has no game with id {game_id}")
-    game = make_game(stored.game)
+    game = GameSpec.parse(stored.game).make()  # the stored text, read once
     tags = {"Event": "arena", "Seed": str(stored.seed), "Result": stored.result}
     return GameRecord(game, game.initial_state(), list(stored.actions), tags, f"{db}, game {game_id}", stored.agents)
 

@@ -5,18 +5,17 @@ from __future__ import annotations
 import sys
 from typing import IO
 
+from games import Game
 from games.agent import Agent
-from games.spec import game_spec
+from games.spec import GameSpec
 from selfplay.analysis.core import Analysis, analyse, count_turns, uses_equity
 from selfplay.analysis.records import GameRecord
 
 
-def make_analysis_agent(game_name: str, spec: str | None, luck: bool = False, seed: int = 0) -> Agent:
-    """The agent of `spec`, or the first default for the game that can be made (gnubg only where installed)."""
-    from games.spec import make_game
+def make_analysis_agent(game: Game, spec: str | None, luck: bool = False, seed: int = 0) -> Agent:
+    """The agent of `spec` for `game`, or the first default for the game that can be made (gnubg only where installed)."""
     from selfplay.agents import AgentSpecError, make_agent
 
-    game = make_game(game_name)
     if spec is not None:
         return make_agent(spec, game, seed=seed)
     from selfplay.analysis import default_agent_specs
@@ -27,7 +26,9 @@ def make_analysis_agent(game_name: str, spec: str | None, luck: bool = False, se
             return make_agent(candidate, game, seed=seed)
         except (AgentSpecError, ValueError, OSError, RuntimeError, ImportError) as e:
             errors.append(f"{candidate}: {e}")
-    raise ValueError(f"no default analysis agent for {game_name} could be made ({'; '.join(errors) or 'none known'})")
+    raise ValueError(
+        f"no default analysis agent for {GameSpec.of(game)} could be made ({'; '.join(errors) or 'none known'})"
+    )
 
 
 def analyse_record(
@@ -40,11 +41,11 @@ def analyse_record(
 ) -> Analysis:
     """Analyse one game; agents are made here and closed afterwards."""
     game = record.game
-    agent = make_analysis_agent(game_spec(game), agent_spec, seed=seed)
+    agent = make_analysis_agent(game, agent_spec, seed=seed)
     luck_agent = None
     try:
         if uses_equity(game) and game.has_chance:
-            luck_agent = agent if luck_spec == "same" else make_analysis_agent(game_spec(game), luck_spec, True, seed)
+            luck_agent = agent if luck_spec == "same" else make_analysis_agent(game, luck_spec, True, seed)
         total = count_turns(record.start, record.actions)
         bar = None
         if progress and total:

@@ -18,6 +18,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from games.base import derive_seed
+from games.spec import GameSpec
 from selfplay.arena import ratings
 from selfplay.arena.match import GameRecord
 from selfplay.arena.plots import plot_curves
@@ -144,7 +145,7 @@ class ArenaEvaluator:
 
     def __init__(
         self,
-        game_name: str,
+        game: GameSpec,
         agent_spec: Callable[[Path], str],
         db: str | Path,
         checkpoints: str | Path,
@@ -158,7 +159,7 @@ class ArenaEvaluator:
         backend: str = "local",
         ray_address: str | None = None,
     ):
-        self.game_name = game_name
+        self.game = game
         self.agent_spec = agent_spec  # checkpoint -> the spec it plays as, e.g. "az:PATH,sims=0"
         self.db = Path(db)
         # a run's checkpoints are named iter-N.pt in its checkpoints folder; N is the step
@@ -183,7 +184,7 @@ class ArenaEvaluator:
                     continue
                 spec = opponent.spec or self.agent_spec(opponent.checkpoint)  # type: ignore[arg-type]
                 key = f"{request.run}:{k}"
-                tasks = schedule(self.game_name, [(candidate, spec)], opponent.games, derive_seed(*request.seed, k),
+                tasks = schedule(self.game, [(candidate, spec)], opponent.games, derive_seed(*request.seed, k),
                                  self.openings)  # fmt: skip
                 for _ in play_scheduled(store, key, tasks, self.workers, self.backend, self.ray_address):
                     bar.update(1)
@@ -191,7 +192,7 @@ class ArenaEvaluator:
                 for g in store.games(run=key):
                     tally.add_stored(g)
                 matches[opponent.name] = tally.summary(opponent.name)
-            elo, others = ratings_by_step(store, self.game_name, self.marker, anchor)
+            elo, others = ratings_by_step(store, str(self.game), self.marker, anchor)
         baselines = {a: v[0] for a, v in others.items() if a in anchors}
         if self.plot is not None:
             curves = {self.label: (list(elo), [v[0] for v in elo.values()], [v[1] for v in elo.values()])}

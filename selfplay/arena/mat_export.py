@@ -12,8 +12,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from games import Game
 from games.backgammon.mat import MatGame, mat_text
-from games.spec import make_game
+from games.spec import GameSpec
 from selfplay.arena.export import complete_turns
 from training.run import atomic_write
 
@@ -22,15 +23,15 @@ from training.run import atomic_write
 class Session:
     """The stored games of one .mat file and the names of its two columns."""
 
-    game: str  # the game spec
+    game: GameSpec  # the stored games' game
     names: tuple[str, str]  # left, right: agent identities
     stored: list = field(default_factory=list)
 
     @property
     def description(self) -> str:
         """E.g. '7-point match, td:builtin vs gnubg:ply=0' or '12 money games, A vs B'."""
-        game = make_game(self.game)
-        what = f"{game.match_length}-point match" if getattr(game, "match_length", 0) else (
+        game = self.game.make()
+        what = f"{game.cube.match_length}-point match" if _match_length(game) else (
             f"{len(self.stored)} money game{'s' if len(self.stored) != 1 else ''}")  # fmt: skip
         return f"{what} ({self.game}), {self.names[0]} vs {self.names[1]}"
 
@@ -42,13 +43,14 @@ def mat_sessions(stored: Sequence) -> list[Session]:
     for g in stored:
         if g.game.split(",")[0] != "backgammon":
             raise ValueError(f"--mat exports backgammon; stored game {g.id} is {g.game}")
-        game = make_game(g.game)
-        if getattr(game, "match_length", 0) or g.run is None:
-            sessions.append(Session(g.game, g.agents, [g]))
+        spec = GameSpec.parse(g.game)  # the stored text, read once
+        game = spec.make()
+        if _match_length(game) or g.run is None:
+            sessions.append(Session(spec, g.agents, [g]))
             continue
         key = (g.game, g.run, g.pairing)
         if key not in by_pairing:
-            by_pairing[key] = Session(g.game, g.agents, [])
+            by_pairing[key] = Session(spec, g.agents, [])
             sessions.append(by_pairing[key])
         by_pairing[key].stored.append(g)
     return sessions
@@ -56,7 +58,7 @@ def mat_sessions(stored: Sequence) -> list[Session]:
 
 def session_text(session: Session) -> str:
     """The .mat text of one session."""
-    game = make_game(session.game)
+    game = session.game.make()
     left_agent = session.names[0]
     games_: list[MatGame] = []
     for g in session.stored:
@@ -69,16 +71,21 @@ def session_text(session: Session) -> str:
         "Player 1": session.names[0],
         "Player 2": session.names[1],
         "EventDate": first.started[:10].replace("-", "."),
-        "Rules": session.game,  # not "Game": gnubg 1.07 crashes reading a [Game ...] comment
+        "Rules": str(session.game),  # not "Game": gnubg 1.07 crashes reading a [Game ...] comment
     }
-    if game.cube == "money":
-        tags["Jacoby"] = "On" if game.jacoby else "Off"
-        tags["Beavers"] = "On" if game.beavers else "Off"
+    if game.cube is not None and game.cube.kind == "money":
+        tags["Jacoby"] = "On" if game.cube.jacoby else "Off"
+        tags["Beavers"] = "On" if game.cube.beavers else "Off"
     if len(session.stored) == 1:
         tags["Seed"] = str(first.seed)
     if any(g.forfeit for g in session.stored):
         tags["Note"] = "some games ended by forfeit and have no result"
-    return mat_text(games_, session.names, getattr(game, "match_length", 0), tags)
+    return mat_text(games_, session.names, _match_length(game), tags)
+
+
+def _match_length(game: Game) -> int:
+    """The points a match is played to (`game.cube`); 0 in money play and in a game without the cube."""
+    return 0 if game.cube is None else game.cube.match_length
 
 
 def session_paths(path: str | Path, n: int) -> list[Path]:

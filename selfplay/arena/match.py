@@ -17,7 +17,7 @@ from typing import Any
 
 from games import Game, IllegalActionError, State
 from games.base import sample_outcome
-from games.spec import game_spec
+from games.spec import GameSpec
 from selfplay.agents import Agent, agent_name
 
 
@@ -25,7 +25,7 @@ from selfplay.agents import Agent, agent_name
 class GameRecord:
     """One finished game: who played, every move in notation, the result and the timings."""
 
-    game: str  # the game's canonical spec (games.spec.game_spec): its name, and its options where not default
+    game: str  # the game's canonical spec, as text (str(games.spec.GameSpec.of(game))): what the store keeps
     agents: tuple[str, str]  # agent names by player (0 moves first)
     seed: int
     opening: list[str]  # the forced opening moves, in notation (also the start of `moves`)
@@ -152,7 +152,7 @@ def play_game(
         else {"forfeit": f"player {forfeiter} ({names[forfeiter]}) {forfeit}", "forfeit_kind": kind}
     )
     return GameRecord(
-        game=game_spec(game),
+        game=str(GameSpec.of(game)),
         agents=names,
         seed=seed,
         opening=opening_text,
@@ -171,14 +171,11 @@ def play_game(
 
 
 def final_facts(state: State) -> dict[str, Any]:
-    """{cube_value, score} of a final state, for games whose states state them (the doubling cube); else {}."""
-    cube, score = getattr(state, "cube_value", None), getattr(state, "score", None)
-    out: dict[str, Any] = {}
-    if isinstance(cube, int):
-        out["cube_value"] = cube
-    if isinstance(score, tuple) and len(score) == 2:
-        out["score"] = (int(score[0]), int(score[1]))
-    return out
+    """{cube_value, score} of a final state, for games with the doubling cube (`state.cube`); else {}."""
+    cube = state.cube
+    if cube is None:
+        return {}
+    return {"cube_value": cube.value, "score": (int(cube.score[0]), int(cube.score[1]))}
 
 
 @dataclass

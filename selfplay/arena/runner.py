@@ -3,8 +3,8 @@
 A schedule is a list of `Task`s, each one game fully determined by the arena's seed: which
 pairing, which game of it, the specs in seat order, the chance seed (shared by both games of
 a colour-swapped pair: duplicate dice), the opening and the agents' seeds. Workers (local
-processes or Ray tasks, through `training.parallel`) receive tasks (spec strings, never agent
-objects), keep one agent per spec, reseed it for every game, and send back the finished
+processes or Ray tasks, through `training.parallel`) receive tasks (the game's `GameSpec` and agent
+spec strings, never agent or game objects), keep one agent per spec, reseed it for every game, and send back the finished
 `GameRecord`; the parent (the driver) stores it. So the same command gives the
 same games whatever the number of workers, and `--resume` plays exactly the missing ones.
 """
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import games
 from games.base import derive_seed, sample_outcome
-from games.spec import make_game
+from games.spec import GameSpec
 from selfplay.agents import Agent, make_agent
 from selfplay.arena.match import GameRecord, pair_seed, play_game
 from training.parallel import make_backend
@@ -30,7 +30,7 @@ from training.parallel import make_backend
 class Task:
     """One scheduled game."""
 
-    game: str  # the game's spec (`games.spec`): name and options
+    game: GameSpec  # the game: name and options
     pairing: int
     game_index: int
     specs: tuple[str, str]  # by player: specs[0] moves first
@@ -101,28 +101,28 @@ def opening_for(game: games.Game, mode: str, k: int, seed: int, pairing: int, pa
 
 
 def schedule(
-    game_name: str,
+    spec: GameSpec,
     pairs_of_specs: Sequence[tuple[str, str]],
     n_games: int,
     seed: int,
     openings: str = "auto",
     move_time_limit: float | None = None,
 ) -> list[Task]:
-    """Every game of the schedule, pairing by pairing, in colour-swapped pairs (`game_name`: a game spec)."""
+    """Every game of the schedule of game `spec`, pairing by pairing, in colour-swapped pairs."""
     if n_games < 1:
         raise ValueError(f"--games must be >= 1, got {n_games}")
-    game = make_game(game_name)
+    game = spec.make()
     mode, k = parse_openings(openings)
     tasks = []
     for p, (a, b) in enumerate(pairs_of_specs):
         for i in range(n_games):
-            tasks.append(make_task(game, game_name, p, i, a, b, seed, mode, k, move_time_limit))
+            tasks.append(make_task(game, spec, p, i, a, b, seed, mode, k, move_time_limit))
     return tasks
 
 
 def make_task(
     game: games.Game,
-    game_name: str,
+    spec: GameSpec,
     pairing: int,
     i: int,
     a: str,
@@ -132,11 +132,11 @@ def make_task(
     k: int,
     move_time_limit: float | None,
 ) -> Task:
-    """Game `i` of `pairing` between specs a and b."""
+    """Game `i` of `pairing` between specs a and b (`game` is the game `spec` makes: it gives the opening)."""
     pair, a_player = divmod(i, 2)
     specs = (a, b) if a_player == 0 else (b, a)
     return Task(
-        game=game_name,
+        game=spec,
         pairing=pairing,
         game_index=i,
         specs=specs,
@@ -154,18 +154,18 @@ def run_key(*config: object) -> str:
 
 
 class AgentCache:
-    """One agent per (game, spec) in a process, reseeded before every game."""
+    """One game per GameSpec and one agent per (game, agent spec) in a process, reseeded before every game."""
 
     def __init__(self) -> None:
-        self.agents: dict[tuple[str, str], Agent] = {}
-        self.games: dict[str, games.Game] = {}
+        self.agents: dict[tuple[GameSpec, str], Agent] = {}
+        self.games: dict[GameSpec, games.Game] = {}
 
-    def get(self, game_name: str, spec: str, seed: int) -> Agent:
-        """The agent for `spec`, its random stream restarted from `seed`."""
-        if game_name not in self.games:
-            self.games[game_name] = make_game(game_name)
-        game = self.games[game_name]
-        key = (game_name, spec)
+    def get(self, game_spec: GameSpec, spec: str, seed: int) -> Agent:
+        """The agent for `spec` playing `game_spec`, its random stream restarted from `seed`."""
+        if game_spec not in self.games:
+            self.games[game_spec] = game_spec.make()
+        game = self.games[game_spec]
+        key = (game_spec, spec)
         if key not in self.agents:
             self.agents[key] = make_agent(spec, game, seed=seed)
         agent = self.agents[key]
@@ -247,8 +247,8 @@ def play_tasks(
             results.close()  # type: ignore[attr-defined]
 
 
-def check_specs(game_name: str, specs: Iterable[str]) -> None:
+def check_specs(game_spec: GameSpec, specs: Iterable[str]) -> None:
     """Make (and close) every agent once, so config mistakes stop the run before any game."""
-    game = make_game(game_name)
+    game = game_spec.make()
     for spec in specs:
         make_agent(spec, game, seed=0).close()

@@ -96,7 +96,7 @@ class StoredGame:
     """One game as read back from the store."""
 
     id: int
-    game: str  # the game's canonical spec: `games.spec.make_game(game)` rebuilds it
+    game: str  # the game's canonical spec, as text: `games.spec.GameSpec.parse(game)` reads it back
     run: str | None
     pairing: int | None
     game_index: int | None

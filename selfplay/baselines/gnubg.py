@@ -1,6 +1,6 @@
 """GNU Backgammon as an opponent and an oracle: one long-lived gnubg process per `Gnubg` object.
 
-We drive gnubg through its embedded Python (`gnubg -t -q -r -p selfplay/gnubg_script.py`), not
+We drive gnubg through its embedded Python (`gnubg -t -q -r -p selfplay/baselines/gnubg_script.py`), not
 its `external` socket interface: the embedded module gives us, in one process over two pipes,
 exactly the calls we need — `findbestmove` for any board, dice and evaluation context (so one
 process serves every ply/level), `hint` to list every legal play (the oracle tests), `evaluate`,
@@ -70,19 +70,19 @@ def eval_context(ply: int = 0, noise: float = 0.0) -> dict[str, Any]:
 
 def cube_info(state: BackgammonState) -> dict[str, Any] | None:
     """gnubg's cube-info of a cube or match state for its player on roll (our players are gnubg's); None if cubeless."""
-    game = state.game
-    if not (getattr(game, "cube", None) or getattr(game, "match_length", 0)):
+    rules, cube = state.game.cube, state.cube
+    if rules is None or cube is None:
         return None
-    owner = state.cube_owner
+    owner = cube.owner
     return {
-        "cube": state.cube_value,
+        "cube": cube.value,
         "cubeowner": -1 if owner is None else owner,
         "move": state.turn,
-        "matchto": game.match_length,
-        "score": list(state.score),
-        "crawford": int(state.crawford),
-        "jacoby": int(game.jacoby),
-        "beavers": int(game.beavers),
+        "matchto": rules.match_length,
+        "score": list(cube.score),
+        "crawford": int(cube.crawford),
+        "jacoby": int(rules.jacoby),
+        "beavers": int(rules.beavers),
         "bgv": 0,
     }
 
@@ -114,7 +114,7 @@ def _kill(proc: subprocess.Popen, log) -> None:
 
 
 class Gnubg:
-    """One gnubg process answering requests (see selfplay/gnubg_script.py); use as a context manager."""
+    """One gnubg process answering requests (see selfplay/baselines/gnubg_script.py); use as a context manager."""
 
     def __init__(self, binary: str | None = None, timeout: float = 30.0, start_timeout: float = 60.0):
         path = binary or find_gnubg()
@@ -298,12 +298,12 @@ class Gnubg:
 
 def game_over(state: State) -> bool:
     """Whether a play ended the game: a terminal state, or (in a match) the next game's opening."""
-    return state.is_terminal() or getattr(state, "game_result", None) is not None
+    return state.is_terminal() or (state.cube is not None and state.cube.game_result is not None)
 
 
 def game_points(state: State, player: int) -> float:
     """`player`'s points of a game that is over at `state` (cubeless units: 1, 2 or 3; negative for a loss)."""
-    result = getattr(state, "game_result", None)
+    result = None if state.cube is None else state.cube.game_result
     if result is None:
         return float(state.returns()[player])
     points = result.points / result.cube_value
@@ -393,7 +393,7 @@ class GnubgAgent(TurnAgent):
     def cube_action(self, state: State) -> int:
         """gnubg's own cube action: double or roll; take, drop or beaver (a beaver only where legal)."""
         double, reply = gnubg_cube_words(self.cube_analysis(state)["action"])  # type: ignore[arg-type]
-        if state.cube_decision == "double":
+        if state.cube.decision == "double":
             return cube_action_named(state, "double" if double else "roll")
         legal = {state.action_to_string(a) for a in state.legal_actions()}
         return cube_action_named(state, reply if reply in legal else "take")
@@ -401,11 +401,12 @@ class GnubgAgent(TurnAgent):
     def _cube_evaluation(self, state: BackgammonState) -> Evaluation:
         """Evaluation at a cube decision: gnubg's equities (points, the cube included; or MWC) and its words."""
         answer = self.cube_analysis(state)
-        _, nd, dt, dp = answer["mwc"] if "mwc" in answer else [v * state.cube_value for v in answer["cube"]]
+        view = state.cube
+        _, nd, dt, dp = answer["mwc"] if "mwc" in answer else [v * view.value for v in answer["cube"]]
         units = "mwc" if "mwc" in answer else "points"
         double, reply = gnubg_cube_words(answer["action"])
-        word = ("double" if double else "roll") if state.cube_decision == "double" else reply
-        best = (min(dt, dp) if double else nd) if state.cube_decision == "double" else min(dt, dp)
+        word = ("double" if double else "roll") if view.decision == "double" else reply
+        best = (min(dt, dp) if double else nd) if view.decision == "double" else min(dt, dp)
         value = 2 * best - 1 if units == "mwc" else best
         value = value if state.current_player == state.turn else -value
         legal = {state.action_to_string(a): a for a in state.legal_actions()}

@@ -1,6 +1,6 @@
 """The script GNU Backgammon runs inside its embedded Python (`gnubg -t -q -r -p gnubg_script.py`).
 
-It is not imported by selfplay: `selfplay.gnubg.Gnubg` starts gnubg with it and talks to it by
+It is not imported by selfplay: `selfplay.baselines.gnubg.Gnubg` starts gnubg with it and talks to it by
 JSON lines. Requests arrive on stdin; each answer is one JSON line on a private copy of the
 original stdout after the marker `@selfplay@ `, while gnubg's own chatter (banners, boards) goes to /dev/null. Requests:
   {"op": "ping"}                                        -> {"ok": true}

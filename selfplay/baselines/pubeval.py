@@ -1,7 +1,7 @@
 """pubeval: G. Tesauro's public benchmark evaluator for backgammon (1993), and the `pubeval` agent that plays by it.
 
 A linear score W . x over Tesauro's own 122 inputs (`pubeval_inputs`), with two published
-weight sets (selfplay/data/pubeval_weights.tsv): race weights when the position *before* the move
+weight sets (selfplay/baselines/data/pubeval_weights.tsv): race weights when the position *before* the move
 has no contact, contact weights otherwise. `best_play` (the `pubeval` agent) plays the complete play whose afterstate
 scores highest (a play that bears off the last checker scores best of all, as in pubeval.c);
 ties go to the first play in our enumeration order, so the agent is deterministic.
@@ -29,7 +29,7 @@ WIN_SCORE = 99999999.0
 
 def load_weights() -> tuple[np.ndarray, np.ndarray]:
     """(race, contact) weight vectors, float64 [122] each, from the package data."""
-    text = resources.files("selfplay").joinpath("data/pubeval_weights.tsv").read_text()
+    text = resources.files("selfplay.baselines").joinpath("data/pubeval_weights.tsv").read_text()
     race, contact = [], []
     for line in text.splitlines():
         if not line or line.startswith("#") or line.startswith("index"):

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from games.spec import GameSpecError, canonical, game_spec, has_option, make_game, parse_game_spec
+from games.spec import GameSpec, GameSpecError, has_option
 from selfplay.arena import ratings
 from selfplay.arena.evaluate import Tally, play_scheduled
 from selfplay.arena.export import export_records
@@ -116,19 +116,20 @@ def execution(args: argparse.Namespace) -> tuple[int, str, str | None, int]:
     return args.workers, args.backend, args.ray_address, chunk
 
 
-def resolve_game(args: argparse.Namespace) -> str:
+def resolve_game(args: argparse.Namespace) -> GameSpec:
     """The canonical spec of --game with --match N laid over it; a one-line error where that cannot be."""
+    spec: GameSpec = args.game
     if args.match is None:
-        return args.game
-    name, options = parse_game_spec(args.game)
-    if not has_option(name, "match"):
-        raise ValueError(f"--match: {name} has no match play (it has no 'match' option); drop --match")
+        return spec
+    if not has_option(spec.name, "match"):
+        raise ValueError(f"--match: {spec.name} has no match play (it has no 'match' option); drop --match")
     if args.match < 1:
         raise ValueError(f"--match must be a match length >= 1 (points), got {args.match}")
+    options = spec.options
     if "match" in options and options["match"] not in (args.match, str(args.match)):
         raise ValueError(f"--match {args.match} contradicts --game {args.game}; give the match length once")
     try:
-        return canonical(f"{args.game},match={args.match}" if "match" not in options else args.game)
+        return spec.with_options(match=args.match) if "match" not in options else spec
     except GameSpecError as e:
         raise ValueError(f"--match {args.match} with --game {args.game}: {e}") from None
 
@@ -142,7 +143,7 @@ def default_mode(argv: list[str]) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Play the schedule (or what is missing of it), then print the results and ratings."""
-    game_name = resolve_game(args)
+    spec = resolve_game(args)
     ex = execution(args)
     specs = list(args.agents)
     if args.gauntlet is not None and args.gauntlet not in specs:
@@ -155,11 +156,11 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         check_plot_path(args.plot)
     pairs_of_specs = pairings(specs, args.gauntlet)
-    tasks = schedule(game_name, pairs_of_specs, args.games, args.seed, args.openings, args.move_time)
+    tasks = schedule(spec, pairs_of_specs, args.games, args.seed, args.openings, args.move_time)
     # The schedule's key leaves out --games: game i of a pairing is the same whatever the total, so asking
     # for more games of the same schedule extends it (only the missing games are played).
-    key = run_key("run", game_name, pairs_of_specs, args.seed, args.openings, args.move_time)
-    check_specs(game_name, specs)
+    key = run_key("run", str(spec), pairs_of_specs, args.seed, args.openings, args.move_time)
+    check_specs(spec, specs)
     with Store(args.db) as store:
         done = store.done(key)
         if done and not args.resume:
@@ -177,15 +178,16 @@ def run(args: argparse.Namespace) -> int:
                 bar.set_postfix_str(f"{a} {tallies[task.pairing].text()} {b}")
         store.flush()
         played = [g for g in store.games(run=key) if (g.game_index or 0) < args.games]
-        game = make_game(game_name)
-        unit = f"{game.match_length}-point matches" if getattr(game, "match_length", 0) else "games"
-        print(f"{game_name}: {len(pairs_of_specs)} pairings x {args.games} {unit}, seed {args.seed}, db {args.db}")
+        game = spec.make()
+        match = game.cube.match_length if game.cube is not None else 0
+        unit = f"{match}-point matches" if match else "games"
+        print(f"{spec}: {len(pairs_of_specs)} pairings x {args.games} {unit}, seed {args.seed}, db {args.db}")
         print(format_pairings(pairs_of_specs, played, points=game.max_payoff > 1))
         print()
-        table = ratings.fit(store, game_name, anchor=_anchor(specs))
+        table = ratings.fit(store, str(spec), anchor=_anchor(specs))
         print(ratings.format_table(table))
         if args.plot:
-            ratings.plot_history(store, game_name, args.plot, anchor=table.anchor)
+            ratings.plot_history(store, str(spec), args.plot, anchor=table.anchor)
             print(f"plot: {args.plot}")
     return 0
 
@@ -220,7 +222,7 @@ def format_pairings(pairs_of_specs: list[tuple[str, str]], played: list, points:
 
 def run_sprt(args: argparse.Namespace) -> int:
     """Play colour-swapped pairs until the SPRT decides."""
-    game_name = resolve_game(args)
+    spec = resolve_game(args)
     ex = execution(args)
     if args.agent_a == args.agent_b:
         raise ValueError("sprt needs two different agents")
@@ -228,15 +230,15 @@ def run_sprt(args: argparse.Namespace) -> int:
         raise ValueError("--max-pairs must be >= 1")
     test = SPRT(args.elo0, args.elo1, args.alpha, args.beta)
     mode, k = parse_openings(args.openings)
-    check_specs(game_name, [args.agent_a, args.agent_b])
-    game = make_game(game_name)
-    key = run_key("sprt", game_name, args.agent_a, args.agent_b, args.seed, args.openings, args.elo0, args.elo1)
-    print(f"SPRT {args.agent_a} vs {args.agent_b} on {game_name}: H0 elo={args.elo0:g}, H1 elo={args.elo1:g}, "
+    check_specs(spec, [args.agent_a, args.agent_b])
+    game = spec.make()
+    key = run_key("sprt", str(spec), args.agent_a, args.agent_b, args.seed, args.openings, args.elo0, args.elo1)
+    print(f"SPRT {args.agent_a} vs {args.agent_b} on {spec}: H0 elo={args.elo0:g}, H1 elo={args.elo1:g}, "
           f"alpha={args.alpha:g} beta={args.beta:g}; LLR bounds ({test.lower:.2f}, {test.upper:.2f})")  # fmt: skip
 
     def tasks():
         for i in range(2 * args.max_pairs):
-            yield make_task(game, game_name, 0, i, args.agent_a, args.agent_b, args.seed, mode, k, args.move_time)
+            yield make_task(game, spec, 0, i, args.agent_a, args.agent_b, args.seed, mode, k, args.move_time)
 
     halves: dict[int, float] = {}
     verdict = None
@@ -291,16 +293,16 @@ def _selected(store: Store, game_name: str | None, game_id: int | None) -> list:
 
 
 def _export_pdn(args: argparse.Namespace) -> int:
-    game_name = args.game or "checkers"
-    game = make_game(game_name)
+    spec: GameSpec = args.game or GameSpec.parse("checkers")
+    game = spec.make()
     if game.record_format != "pdn":
-        raise ValueError(f"--pdn export is for checkers; {game_name} has no PDN format")
+        raise ValueError(f"--pdn export is for checkers; {spec} has no PDN format")
     with Store(args.db, readonly=True) as store:
-        stored = [g for g in _selected(store, game_name, args.game_id) if g.game == game_spec(game)]
+        stored = [g for g in _selected(store, str(spec), args.game_id) if g.game == str(spec)]
     if not stored:
-        raise ValueError(f"{args.db} has no {game_name} games")
+        raise ValueError(f"{args.db} has no {spec} games")
     export_records(game, stored, args.pdn)
-    print(f"wrote {len(stored)} {game_name} games to {args.pdn}")
+    print(f"wrote {len(stored)} {spec} games to {args.pdn}")
     return 0
 
 
@@ -311,7 +313,9 @@ def _export_mat(args: argparse.Namespace) -> int:
         if args.game_id is not None:
             stored = _selected(store, None, args.game_id)
         else:
-            names = [args.game] if args.game else [n for n in store.game_names() if n.split(",")[0] == "backgammon"]
+            names = (
+                [str(args.game)] if args.game else [n for n in store.game_names() if n.split(",")[0] == "backgammon"]
+            )
             stored = [g for n in names for g in store.games(game=n)]
     if not stored:
         where = args.game or "backgammon"

@@ -1,8 +1,9 @@
 """`--game NAME[,key=value,...]` for every command: one argparse type over `games.spec`.
 
 The value is checked when the command line is read (an unknown game, option or value is one
-argparse error line naming the game's options) and kept as the canonical spec string
-(`games.spec.game_spec`), so what a command records is the resolved game whatever the spelling.
+argparse error line naming the game's options) and kept as a `games.spec.GameSpec`, the canonical
+spec, so what a command records (`str(spec)`) is the resolved game whatever the spelling; commands
+pass the spec (or the game it makes) on and never parse the text again.
 """
 
 from __future__ import annotations
@@ -10,30 +11,31 @@ from __future__ import annotations
 import argparse
 
 import games
-from games.spec import GameSpecError, canonical
+from games.spec import GameSpec, GameSpecError
 
 GAME_METAVAR = "NAME[,key=value]"
 
 
-def game_type(text: str) -> str:
+def game_type(text: str) -> GameSpec:
     """The canonical game spec of `text`; argparse.ArgumentTypeError (one line) if it is not one."""
     try:
-        return canonical(text)
+        return GameSpec.parse(text)
     except GameSpecError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def name_only_game_type(learner: str):  # noqa: ANN201 - an argparse type
-    """A --game type for learners whose config names the game alone: options beyond the defaults are refused."""
+    """A --game type for learners whose config names the game alone: the name (the config records it, as text);
+    options beyond the defaults are refused."""
 
     def parse(text: str) -> str:
         spec = game_type(text)
-        if "," in spec:
+        if spec.items:
             raise argparse.ArgumentTypeError(
                 f"train {learner} takes a game name only (its config records no game options), got {text!r}; "
                 f"games: {', '.join(games.names())}"
             )
-        return spec
+        return spec.name
 
     return parse
 
@@ -46,7 +48,7 @@ def game_help(what: str = "the game") -> str:
 def add_game_argument(
     p: argparse.ArgumentParser, *, default: str | None = None, required: bool = False, what: str = "the game", **kw
 ) -> None:
-    """Add `--game NAME[,key=value,...]` to `p` (its value: the canonical spec string, or `default`)."""
+    """Add `--game NAME[,key=value,...]` to `p` (its value: the GameSpec, `default` parsed alike, or None)."""
     default_text = f" (default {default})" if default is not None else ""
     kind = kw.pop("type", game_type)
     p.add_argument("--game", type=kind, default=default, required=required, metavar=GAME_METAVAR,

@@ -56,9 +56,9 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         check_plot_path(args.plot)
     with Store(args.db, readonly=True) as store:
-        names = [args.game] if args.game else store.game_names()
-        if not names or (args.game and not store.games(game=args.game)):
-            raise ValueError(f"{args.db} has no games{' of ' + args.game if args.game else ''}")
+        names = [str(args.game)] if args.game else store.game_names()
+        if not names or (args.game and not store.games(game=names[0])):
+            raise ValueError(f"{args.db} has no games{' of ' + names[0] if args.game else ''}")
         for i, name in enumerate(names):
             stored = [g for g in store.games(game=name) if not (args.exclude_crashes and g.forfeit_kind == "crash")]
             agents = sorted({a for g in stored for a in g.agents})
@@ -84,6 +84,6 @@ def run(args: argparse.Namespace) -> int:
                 }
                 print(format_head_to_head(shown))
         if args.plot:
-            ratings.plot_history(store, args.game, args.plot, anchor=table.anchor, only=args.only, games=stored)
+            ratings.plot_history(store, str(args.game), args.plot, anchor=table.anchor, only=args.only, games=stored)
             print(f"plot: {args.plot}")
     return 0

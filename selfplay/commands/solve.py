@@ -9,7 +9,6 @@ import numpy as np
 
 import games
 from games import State
-from games.spec import make_game
 from selfplay.commands.gamearg import add_game_argument
 
 
@@ -80,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0.0 <= args.gamma <= 1.0:
         raise ValueError(f"--gamma must be in [0, 1], got {args.gamma}")
-    game = make_game(args.game)
+    game = args.game.make()
     opponent = opponent_policy(args.opponent, game, args.seed)
     full = enumerate_states(game, max_states=args.max_states)
     kw = dict(

@@ -5,15 +5,8 @@ from __future__ import annotations
 import argparse
 import importlib
 
+from selfplay.registry import TRAINERS  # one line per trainer module (selfplay/registry.py)
 from training.config import PRECEDENCE
-
-# One line per trainer module; each has `register(subparsers)` like the CLI commands.
-TRAINERS = (
-    "selfplay.trainers.tabular",
-    "selfplay.trainers.alphazero",
-    "selfplay.trainers.td",
-    "selfplay.trainers.deeprl",
-)
 
 DESCRIPTION = f"""Train a learner into a run folder (--out).
 

@@ -1,1 +1,1 @@
-"""Trainers behind `selfplay train NAME` (listed in selfplay/commands/train.py's `TRAINERS`)."""
+"""Trainers behind `selfplay train NAME` (listed in `TRAINERS`, selfplay/registry.py)."""

@@ -94,13 +94,14 @@ def build_config(args: argparse.Namespace) -> Any:
 
 def make_evaluator(cfg: Any, out: str | Path, progress: bool = True) -> Any:
     """The arena evaluator of a run: `az:PATH,sims=eval.sims` agents, games in eval.db (default OUT/arena.sqlite)."""
+    from games.spec import GameSpec
     from selfplay.arena.evaluate import ArenaEvaluator
     from training.alphazero.agent import agent_spec
 
     e, out = cfg.eval, Path(out)
     who = "bare network (argmax)" if e.sims == 0 else f"network + MCTS, {e.sims} simulations"
     return ArenaEvaluator(
-        cfg.game, lambda path: agent_spec(path, e.sims), db=Path(e.db) if e.db else out / "arena.sqlite",
+        GameSpec.parse(cfg.game), lambda path: agent_spec(path, e.sims), db=Path(e.db) if e.db else out / "arena.sqlite",
         checkpoints=out / "checkpoints", plot=out / "elo.png", title=f"{cfg.game}: AlphaZero run {out.name}",
         label=f"{who}, each iteration", xlabel="iteration", openings=e.openings, workers=e.workers, progress=progress,
         backend=cfg.backend, ray_address=cfg.ray_address or None,

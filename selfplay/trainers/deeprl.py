@@ -105,10 +105,11 @@ def build_config(args: argparse.Namespace) -> Any:
 
 def make_evaluator(learner: str, cfg: Any, out: Path, db: str | Path | None, progress: bool = True) -> Any:
     """The arena evaluator of a run: its checkpoints as `LEARNER:PATH` (greedy), games in `db` (default OUT/arena.sqlite)."""
+    from games.spec import GameSpec
     from selfplay.arena.evaluate import ArenaEvaluator
 
     return ArenaEvaluator(
-        cfg.game, lambda path: f"{learner}:{path.as_posix()}", db=db or out / "arena.sqlite",
+        GameSpec.parse(cfg.game), lambda path: f"{learner}:{path.as_posix()}", db=db or out / "arena.sqlite",
         checkpoints=out / "checkpoints", plot=out / "elo.png", title=f"{cfg.game}: {learner} run {out.name}",
         label=f"{learner} (greedy)", xlabel="games", progress=progress,
     )  # fmt: skip

@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Any
 
 from games import Game
-from games.spec import make_game
 from selfplay.agents import make_agent
 from selfplay.commands.gamearg import add_game_argument
 from training import config
@@ -88,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     from training.tabular.plots import plot_curves
     from training.tabular.table import save_table
 
-    game = make_game(args.game)
+    game = args.game.make()
     values = build_config(args)
     method_text = values.pop("method", TabularConfig.method)
     methods = list(METHODS) if method_text == "all" else [m.strip() for m in method_text.split(",") if m.strip()]

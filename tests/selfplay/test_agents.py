@@ -1,10 +1,12 @@
 """Agents from spec strings: random and minimax, and the spec errors users see."""
 
+from pathlib import Path
+
 import pytest
 
 import games
 from games.agent import Agent, Evaluation, TurnAgent
-from selfplay.agents import AgentSpecError, MinimaxAgent, RandomAgent, make_agent, parse_spec
+from selfplay.agents import AgentSpec, AgentSpecError, MinimaxAgent, RandomAgent, make_agent
 from selfplay.arena.match import play_game
 
 GAME = games.make("tictactoe")
@@ -86,9 +88,33 @@ def test_make_agent_sets_the_spec():
     assert isinstance(make_agent("random", GAME), RandomAgent)
 
 
-def test_parse_spec_splits_kind_argument_and_options():
-    assert parse_spec("az:runs/ttt/best.pt,sims=100") == ("az", "runs/ttt/best.pt", {"sims": "100"})
-    assert parse_spec("mcts:sims=400,c=1.4") == ("mcts", None, {"sims": "400", "c": "1.4"})
+def test_an_agent_spec_splits_kind_argument_and_options():
+    az = AgentSpec.parse("az:runs/ttt/best.pt,sims=100")
+    assert (az.kind, az.arg, az.options) == ("az", "runs/ttt/best.pt", {"sims": "100"})
+    mcts = AgentSpec.parse("mcts:sims=400,c=1.4")
+    assert (mcts.kind, mcts.arg, mcts.options) == ("mcts", None, {"sims": "400", "c": "1.4"})
+    assert AgentSpec.parse("random") == AgentSpec("random") and AgentSpec.parse("random").options == {}
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["random", "td:builtin,ply=2", "az:runs/ttt/best.pt,sims=100", "mcts:sims=400,c=1.4", "tabular:sims=1,PATH"],
+)
+def test_an_agent_spec_round_trips_through_its_text(text):
+    spec = AgentSpec.parse(text)
+    assert str(spec) == text and AgentSpec.parse(str(spec)) == spec
+    built = AgentSpec(spec.kind, spec.arg, spec.items)  # from its parts: kind[:ARG][,key=value...]
+    assert AgentSpec.parse(str(built)) == built
+    assert (built.kind, built.arg, built.options) == (spec.kind, spec.arg, spec.options)
+
+
+def test_an_agent_spec_keeps_its_spelling_which_is_the_agents_stored_name():
+    assert str(AgentSpec.parse("  td:builtin,ply=2 ")) == "td:builtin,ply=2"
+    one, other = AgentSpec.parse("mcts:sims=400,c=1.4"), AgentSpec.parse("mcts:c=1.4,sims=400")
+    assert one.options == other.options and one != other  # two names in the arena, as before
+    assert str(AgentSpec("td", "builtin", (("ply", "2"),))) == "td:builtin,ply=2"
+    assert f"{one:<24}|" == f"{'mcts:sims=400,c=1.4':<24}|"
+    assert make_agent(AgentSpec.parse("minimax"), GAME).spec == make_agent(" minimax", GAME).spec == "minimax"
 
 
 @pytest.mark.parametrize(
@@ -125,8 +151,9 @@ def test_the_registry_refuses_an_agent_for_a_game_it_does_not_play(spec, game, s
 
 @pytest.mark.parametrize("spec", ["mcts:sims=10,,c=1", "mcts:sims=10,", "random:", "mcts:=3", "mcts:sims="])
 def test_an_empty_option_is_an_error(spec):
-    with pytest.raises(AgentSpecError, match="empty option|ends in ':'|needs key=value"):
-        parse_spec(spec)
+    with pytest.raises(AgentSpecError, match="empty option|ends in ':'|needs key=value") as e:
+        AgentSpec.parse(spec)
+    assert "\n" not in str(e.value)
 
 
 def test_every_registered_kind_is_an_agent_class_declaring_its_kind():
@@ -176,3 +203,35 @@ def test_turn_agent_plays_its_chosen_turn_then_replans_off_the_path():
     other = next(t for t in games.turns(start) if t.actions[0] != turn[0])
     off_path = start.apply(other.actions[0])  # someone else began this turn differently
     assert agent.act(off_path) == games.turns(off_path)[-1].actions[0] and agent.choices == 2
+
+
+def test_the_td_option_schema_is_defined_once_for_the_agent_and_its_checkpoints():
+    import inspect
+
+    from training.td import agent, checkpoint, options
+
+    assert agent.SPEC_OPTIONS is options.SPEC_OPTIONS
+    assert agent.parse_play_defaults is checkpoint.parse_play_defaults is options.parse_play_defaults
+    assert agent.agent_options is options.agent_options
+    # no cycle: the checkpoint module reads the schema from training.td.options, never from the agent
+    assert "training.td.agent" not in inspect.getsource(checkpoint)
+    source = inspect.getsource(options)
+    assert "training.td.agent" not in source and "training.td.checkpoint" not in source
+    assert options.parse_play_defaults("ply=2,exact=true") == {"ply": 2, "exact": True}
+    with pytest.raises(AgentSpecError, match="agent 'td' has no option 'depth'"):
+        options.parse_play_defaults("depth=2")
+    with pytest.raises(AgentSpecError, match="ply must be 0, 1 or 2"):
+        options.parse_play_defaults("ply=3")
+
+
+def test_builtin_names_the_shipped_network_in_one_place():
+    from training.td.checkpoint import BUILTIN, checkpoint_file
+
+    assert checkpoint_file("builtin") == BUILTIN and checkpoint_file("builtin", games.make("backgammon")) == BUILTIN
+    assert checkpoint_file("runs/x.pt") == Path("runs/x.pt")
+    with pytest.raises(AgentSpecError, match="td:builtin is a backgammon network; train one for checkers") as e:
+        make_agent("td:builtin,ply=2", games.make("checkers"))
+    assert "\n" not in str(e.value)
+    if BUILTIN.is_file():
+        td = make_agent("td:builtin,ply=2", games.make("backgammon"))
+        assert td.checkpoint_path == BUILTIN and td.ply == 2 and td.identity.startswith("td:builtin,ply=2#")

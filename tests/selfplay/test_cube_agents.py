@@ -15,7 +15,7 @@ from games.backgammon import BEAVER, DOUBLE, DROP, ROLL, TAKE
 from games.backgammon.equity import Probabilities, analyse, pips, position_efficiency
 from selfplay.agents import AGENT_KINDS, AgentSpecError, make_agent
 from selfplay.arena.match import play_game
-from selfplay.gnubg import GnubgAgent, cube_info, find_gnubg, gnubg_board, gnubg_cube_words
+from selfplay.baselines.gnubg import GnubgAgent, cube_info, find_gnubg, gnubg_board, gnubg_cube_words
 from tests.gnubg_testing import needs_gnubg
 from training.td.cube import cube_analysis, preroll_outputs, probabilities
 from training.td.heads import Head

@@ -12,17 +12,18 @@ from pathlib import Path
 import pytest
 
 import games
+from games.spec import GameSpec
 from selfplay.agents import MinimaxAgent
 from selfplay.cli import main
 from selfplay.play import PlaySession, Seat, build_session, match_outcome
 
-# A fixed committed network for the traced match below, so shipping a new td:builtin leaves the trace valid.
-TD_225K = Path(__file__).resolve().parents[2] / "models" / "td-gnubg-225k.pt"
+# A fixed tiny network for the traced match below (tests/data/README.md), so shipping a new td:builtin leaves the trace valid.
+TD_TINY = Path(__file__).resolve().parents[1] / "data" / "td-hand-tiny.pt"
 
 
 def session(lines, opponent="minimax", you="first", game="tictactoe", seed=1, **kw):
     out = io.StringIO()
-    s = build_session(game, opponent, you, seed, kw.pop("start", None), kw.pop("watch", None), 0.0,
+    s = build_session(GameSpec.parse(game), opponent, you, seed, kw.pop("start", None), kw.pop("watch", None), 0.0,
                       kw.pop("manual_dice", False), False, io.StringIO("".join(f"{x}\n" for x in lines)), out)  # fmt: skip
     return s, out
 
@@ -386,17 +387,21 @@ def test_undo_goes_back_across_the_end_of_a_match_game():
 
 
 def test_watching_a_whole_match_game_after_game():
-    # seed 11: O wins a doubled first game (0-2), so game 2 is the Crawford game; X wins it (1-2) and
-    # doubles at once in game 3, as the trailer should after the Crawford game; O takes and wins the match
-    td = f"td:{TD_225K},ply=0"
-    s, out = session([], game="backgammon,match=3", watch=[td, "pubeval"], seed=11)
+    # seed 5: X doubles in game 1, O takes and wins the doubled game (0-2), so game 2 is the Crawford game;
+    # X wins it (1-2) and doubles at once in game 3, as the trailer should after the Crawford game; O takes
+    # and wins the match with a gammon on the doubled cube
+    td = f"td:{TD_TINY},ply=0"
+    s, out = session([], game="backgammon,match=3", watch=[td, "pubeval"], seed=5)
     assert s.run() == 0
     text = out.getvalue()
+    first = text.split("game 1 over")[0]
+    assert f"X ({td}): double  (no double " in first and "O (pubeval): take" in first
     assert "game 1 over: O (pubeval) wins 2 points (single)" in text
     assert "O (pubeval) 2; game 2 begins — the Crawford game (no doubling)" in text  # O reached 2 of 3 first
     crawford = text.split("the Crawford game")[1].split("game 2 over")[0]
     assert "): double" not in crawford  # nobody may double in the Crawford game
+    assert f"game 2 over: X ({td}) wins 1 point (single)" in text
     post = text.split(f"X ({td}) 1, O (pubeval) 2; game 3 begins")[1]
     assert f"X ({td}): double  (no double " in post and "O (pubeval): take" in post
-    assert s.state.is_terminal() and s.state.score == (1, 4)
-    assert "game over: O (pubeval) wins (single game, cube 2, 2 points); O wins the match 4-1" in text
+    assert s.state.is_terminal() and s.state.score == (1, 6)
+    assert "game over: O (pubeval) wins (gammon, cube 2, 4 points); O wins the match 6-1" in text

@@ -13,6 +13,10 @@ from selfplay.cli import build_parser, main
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
+# a tiny hand-features backgammon network (223-4-6 levels, 1,000 self-play games; tests/data/README.md)
+HAND_NET = Path(__file__).resolve().parents[1] / "data" / "td-hand-tiny.pt"
+HAND_STEP = 1000  # its games
+
 TINY_AZ = ["--set", "iterations=1", "--set", "net.channels=4", "--set", "net.blocks=0", "--set", "net.value_hidden=4",
            "--set", "mcts.sims=2", "--set", "selfplay.games=2", "--set", "selfplay.workers=1",
            "--set", "selfplay.parallel_games=2", "--set", "train.batch_size=8", "--set", "train.buffer_size=100",
@@ -172,22 +176,20 @@ def test_td_init_forks_a_new_run_from_a_network_with_its_config_and_game_count(t
 
 def test_td_init_onto_an_extended_observation_keeps_a_hand_networks_values(tmp_path, capsys):
     from training.td import load_checkpoint
-
-    hand_net = Path(__file__).resolve().parents[2] / "models" / "td-hand-325k.pt"  # shipped until 2026-12-24
     from training.td.lookahead import evaluate_states
 
     out = tmp_path / "ext"
-    argv = ["train", "td", "--game", "backgammon,features=extended", "--out", str(out), "--init", str(hand_net),
-            "--games", "325001", "--eval-games", "2", "--set", 'eval_opponents=["random"]', "--no-progress"]  # fmt: skip
+    argv = ["train", "td", "--game", "backgammon,features=extended", "--out", str(out), "--init", str(HAND_NET),
+            "--games", str(HAND_STEP + 1), "--eval-games", "2", "--set", 'eval_opponents=["random"]', "--no-progress"]  # fmt: skip
     assert main(argv) == 0
-    opening = out / "checkpoints" / "iter-00325000.pt"  # the forked network, before any training
+    opening = out / "checkpoints" / f"iter-{HAND_STEP:08d}.pt"  # the forked network, before any training
     hand, ext = games.make("backgammon", features="hand"), games.make("backgammon", features="extended")
     net, head, _, _ = load_checkpoint(opening, ext)
     assert net.sizes[0] == 204 + 41
     start = ext.initial_state().apply(ext.roll_outcome(3, 1, opening=True))
     states = [start.apply(a) for a in start.legal_actions()]
-    shipped = evaluate_states(*load_checkpoint(hand_net, hand)[:2], states, 0)[0]
-    assert np.allclose(evaluate_states(net, head, states, 0)[0], shipped, atol=1e-5)
+    before = evaluate_states(*load_checkpoint(HAND_NET, hand)[:2], states, 0)[0]
+    assert np.allclose(evaluate_states(net, head, states, 0)[0], before, atol=1e-5)
     capsys.readouterr()
     argv[3] = "backgammon"  # fewer inputs than the network reads: refused in one line
     assert main([*argv[:5], str(tmp_path / "plain"), *argv[6:]]) == 2
@@ -199,28 +201,26 @@ def test_td_ensemble_of_a_hand_and_an_extended_network_averages_their_logits(tmp
     from training.td import load_checkpoint
     from training.td.lookahead import forward, outputs
 
-    hand_net = Path(__file__).resolve().parents[2] / "models" / "td-hand-325k.pt"  # shipped until 2026-12-24
-
     ext = games.make("backgammon", features="extended")
     fork = tmp_path / "ext"
-    assert main(["train", "td", "--game", "backgammon,features=extended", "--out", str(fork), "--init", str(hand_net),
-                 "--games", "325010", "--eval-games", "2", "--set", 'eval_opponents=["random"]', "--no-progress"]) == 0  # fmt: skip
-    trained = fork / "checkpoints" / "iter-00325010.pt"  # ten games on: its new inputs have weights of their own
+    assert main(["train", "td", "--game", "backgammon,features=extended", "--out", str(fork), "--init", str(HAND_NET),
+                 "--games", str(HAND_STEP + 10), "--eval-games", "2", "--set", 'eval_opponents=["random"]', "--no-progress"]) == 0  # fmt: skip
+    trained = fork / "checkpoints" / f"iter-{HAND_STEP + 10:08d}.pt"  # ten games on: new inputs, own weights
     dest = tmp_path / "ens.pt"
-    argv = ["train", "td", "--ensemble", str(hand_net), str(trained), "--ensemble-weights", "0.25,0.75", "--export", str(dest),
+    argv = ["train", "td", "--ensemble", str(HAND_NET), str(trained), "--ensemble-weights", "0.25,0.75", "--export", str(dest),
             "--play-defaults", "ply=2,exact=true"]  # fmt: skip
     assert main(argv) == 0
     net, head, cfg, payload = load_checkpoint(dest, ext)
-    assert net.sizes == [245, 256, 6] and cfg.hidden == [256] and payload["step"] == 325000 + 325010
+    assert net.sizes == [245, 8, 6] and cfg.hidden == [8] and payload["step"] == HAND_STEP + (HAND_STEP + 10)
     start = ext.initial_state().apply(ext.roll_outcome(6, 5, opening=True))
     states = [start.apply(a) for a in start.legal_actions()]
     logit = lambda p: np.log(p / (1 - p))  # noqa: E731
-    members = [outputs(forward(load_checkpoint(path, ext)[0], states, 0)) for path in (hand_net, trained)]
+    members = [outputs(forward(load_checkpoint(path, ext)[0], states, 0)) for path in (HAND_NET, trained)]
     want = 1 / (1 + np.exp(-(0.25 * logit(members[0]) + 0.75 * logit(members[1]))))
     assert np.allclose(outputs(forward(net, states, 0)), want, atol=1e-5)
     capsys.readouterr()
-    assert main(["train", "td", "--ensemble", str(hand_net), "--export", str(tmp_path / "one.pt")]) == 2
-    assert main(["train", "td", "--ensemble", str(hand_net), str(trained)]) == 2  # no --export
+    assert main(["train", "td", "--ensemble", str(HAND_NET), "--export", str(tmp_path / "one.pt")]) == 2
+    assert main(["train", "td", "--ensemble", str(HAND_NET), str(trained)]) == 2  # no --export
     err = capsys.readouterr().err.splitlines()
     assert err == [
         "selfplay train: error: an ensemble needs at least two td networks, got 1",

@@ -21,6 +21,7 @@ import pytest
 import torch
 
 import games
+from games.spec import GameSpec
 from selfplay.arena.evaluate import play_scheduled
 from selfplay.arena.runner import pairings, schedule, worker_play
 from selfplay.arena.store import Store
@@ -104,7 +105,7 @@ ARENA = {
 @pytest.mark.parametrize("game", sorted(ARENA))
 def test_arena_games_are_the_same_on_every_backend(game, tmp_path, ray_cluster):
     specs, n = ARENA[game]
-    tasks = schedule(game, pairings(specs), n, seed=7)
+    tasks = schedule(GameSpec.parse(game), pairings(specs), n, seed=7)
     ways = {
         "one process": {"workers": 1},
         "local x2": {"workers": 2},
@@ -259,7 +260,7 @@ def play_slowly_once(task, marker):
 
 @needs_ray
 def test_a_killed_ray_worker_has_its_task_retried(tmp_path, ray_cluster):
-    tasks = schedule("tictactoe", [("random", "minimax")], 8, seed=1)
+    tasks = schedule(GameSpec.parse("tictactoe"), [("random", "minimax")], 8, seed=1)
     marker = str(tmp_path / "pid")
     killed = []
 

@@ -11,8 +11,8 @@ import games
 from games.base import sample_outcome, split_turns
 from selfplay.agents import make_agent
 from selfplay.analysis import AnalysisError, analyse
+from selfplay.baselines.gnubg import Gnubg, GnubgAgent
 from selfplay.cli import main
-from selfplay.gnubg import Gnubg, GnubgAgent
 from selfplay.play import PlaySession, Seat
 from tests.gnubg_testing import needs_gnubg
 

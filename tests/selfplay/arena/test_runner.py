@@ -6,20 +6,23 @@ import pytest
 
 import games
 from games.agent import Agent, RandomAgent
+from games.spec import GameSpec
 from selfplay import agents as agents_module
 from selfplay.arena.runner import AgentCache, pairings, play_task, play_tasks, run_key, schedule
 from selfplay.arena.store import Store
 from selfplay.cli import main
 
+TTT = GameSpec.parse("tictactoe")
+
 
 def test_pairs_share_chance_seed_and_opening_and_swap_colours():
-    tasks = schedule("tictactoe", [("random", "minimax")], n_games=6, seed=1)
+    tasks = schedule(TTT, [("random", "minimax")], n_games=6, seed=1)
     for first, second in zip(tasks[0::2], tasks[1::2], strict=True):
         assert first.seed == second.seed and first.opening == second.opening
         assert first.specs == ("random", "minimax") and second.specs == ("minimax", "random")
     assert len({t.opening for t in tasks}) == 3  # each pair its own first move from the book
-    assert tasks == schedule("tictactoe", [("random", "minimax")], n_games=6, seed=1)
-    assert tasks != schedule("tictactoe", [("random", "minimax")], n_games=6, seed=2)
+    assert tasks == schedule(TTT, [("random", "minimax")], n_games=6, seed=1)
+    assert tasks != schedule(TTT, [("random", "minimax")], n_games=6, seed=2)
 
 
 def test_round_robin_and_gauntlet_pairings():
@@ -30,7 +33,7 @@ def test_round_robin_and_gauntlet_pairings():
 
 
 def test_workers_play_exactly_the_same_games():
-    tasks = schedule("tictactoe", [("random", "minimax"), ("random", "mcts:sims=20")], n_games=6, seed=4)
+    tasks = schedule(TTT, [("random", "minimax"), ("random", "mcts:sims=20")], n_games=6, seed=4)
     serial = {(t.pairing, t.game_index): r.moves for t, r in play_tasks(tasks, workers=1)}
     parallel = {(t.pairing, t.game_index): r.moves for t, r in play_tasks(tasks, workers=2)}
     assert serial == parallel
@@ -51,7 +54,7 @@ def test_resume_plays_only_the_missing_games(tmp_path, capsys):
         db,
         "--no-progress",
     ]
-    tasks = schedule("tictactoe", [("random", "minimax")], n_games=8, seed=0)
+    tasks = schedule(TTT, [("random", "minimax")], n_games=8, seed=0)
     # a killed run: only the first 3 games reached the database
     key = run_key("run", "tictactoe", [("random", "minimax")], 0, "auto", None)
     with Store(db) as store:
@@ -100,7 +103,7 @@ def misbehaving_kinds(monkeypatch):
     "spec, reason", [("crasher", "crashed: RuntimeError: out of cheese"), ("illegal", "illegal move"), ("slow", "took")]
 )
 def test_misbehaving_agents_lose_with_the_reason(misbehaving_kinds, spec, reason):
-    (task,) = schedule("tictactoe", [(spec, "random")], n_games=1, seed=0, openings="none", move_time_limit=0.01)
+    (task,) = schedule(TTT, [(spec, "random")], n_games=1, seed=0, openings="none", move_time_limit=0.01)
     record = play_task(task, AgentCache())
     assert record.payoffs == (-1.0, 1.0) and record.result == "0-1"
     assert reason in record.extra["forfeit"] and spec in record.extra["forfeit"]
@@ -218,7 +221,7 @@ def test_the_store_refuses_a_second_copy_of_a_scheduled_game(tmp_path):
     import sqlite3
 
     db = tmp_path / "a.sqlite"
-    (task,) = schedule("tictactoe", [("random", "minimax")], n_games=1, seed=0)
+    (task,) = schedule(TTT, [("random", "minimax")], n_games=1, seed=0)
     ((_, record),) = list(play_tasks([task]))
     with Store(db) as store:
         store.record(record, run="k", pairing=0, game_index=0)
@@ -235,7 +238,7 @@ def test_crash_forfeits_are_stored_as_crashes_and_ratings_can_exclude_them(misbe
     """Issue 16.2: an agent raising (a bug in code) is told apart from an illegal move or a timeout."""
     db = tmp_path / "a.sqlite"
     for spec in ("crasher", "illegal"):
-        (task,) = schedule("tictactoe", [(spec, "random")], n_games=1, seed=0, openings="none")
+        (task,) = schedule(TTT, [(spec, "random")], n_games=1, seed=0, openings="none")
         with Store(db) as store:
             store.record(play_task(task, AgentCache()), run=spec, pairing=0, game_index=0)
     with Store(db) as store:

@@ -4,7 +4,7 @@ import pytest
 
 import games
 from selfplay.agents import AgentSpecError, make_agent
-from selfplay.alphabeta import AlphaBetaAgent, AlphaBetaConfig
+from selfplay.baselines.alphabeta import AlphaBetaAgent, AlphaBetaConfig
 
 CHECKERS = games.make("checkers")
 

@@ -10,7 +10,7 @@ import games
 from games.backgammon import START_POSITION_ID, action_id
 from games.base import sample_outcome
 from selfplay.agents import AgentSpecError, make_agent
-from selfplay.gnubg import Gnubg, GnubgAgent, GnubgError, gnubg_board, play_from_move
+from selfplay.baselines.gnubg import Gnubg, GnubgAgent, GnubgError, gnubg_board, play_from_move
 from tests.gnubg_testing import needs_gnubg
 
 G = games.make("backgammon")

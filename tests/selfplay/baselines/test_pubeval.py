@@ -1,11 +1,19 @@
-"""pubeval against scores computed by hand from Tesauro's published weights (selfplay/data/pubeval_weights.tsv)."""
+"""pubeval against scores computed by hand from Tesauro's published weights (selfplay/baselines/data/pubeval_weights.tsv)."""
 
 import pytest
 
 import games
 from games.backgammon import START, START_POSITION_ID
 from selfplay.agents import AgentSpecError, make_agent
-from selfplay.pubeval import CONTACT_WEIGHTS, RACE_WEIGHTS, WIN_SCORE, best_play, is_race, pubeval_inputs, pubeval_score
+from selfplay.baselines.pubeval import (
+    CONTACT_WEIGHTS,
+    RACE_WEIGHTS,
+    WIN_SCORE,
+    best_play,
+    is_race,
+    pubeval_inputs,
+    pubeval_score,
+)
 
 G = games.make("backgammon")
 

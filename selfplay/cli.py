@@ -8,6 +8,7 @@ import sqlite3
 import sys
 from collections.abc import Sequence
 
+from selfplay import __version__
 from selfplay.registry import COMMANDS  # one line per sub-command module (selfplay/registry.py)
 
 
@@ -17,7 +18,6 @@ def build_parser() -> argparse.ArgumentParser:
         prog="selfplay",
         description="Board-game self-play research platform: engines, search, learners and an arena.",
     )
-    from selfplay import __version__
 
     parser.add_argument("--version", action="version", version=f"selfplay {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

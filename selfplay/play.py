@@ -23,6 +23,8 @@ from games.agent import Evaluation, is_cube_decision
 from games.base import sample_outcome
 from games.spec import GameSpec
 from selfplay.agents import Agent, AgentSpecError, make_agent
+from selfplay.analysis import GameRecord, format_text
+from selfplay.analysis.runner import analyse_record
 from training.run import atomic_write
 
 # The strongest shipped agents per game, best first; the first one that can be made is the default.
@@ -165,8 +167,6 @@ class PlaySession:
 
     def analyze(self) -> None:
         """Analyse the game played (every move scored by the game's default analysis agent) and print the report."""
-        from selfplay.analysis import GameRecord, format_text
-        from selfplay.analysis.runner import analyse_record
 
         names = (self.seats[0].name, self.seats[1].name)
         record = GameRecord(self.game, self.first_state, list(self.steps), {}, "this game", names)

@@ -23,6 +23,11 @@ import torch
 from torch import nn
 
 from games import Game, State
+from games.base import derive_seed
+from mcts.minimax import MinimaxAgent
+from training import checkpoints
+from training.alphazero.evaluation import reachable_positions
+from training.config import to_toml
 from training.evaluation import EvalReport, EvalRequest, Opponent
 
 NEG = -1e9  # what an illegal action's value or logit is replaced by (finite: 0 * NEG stays 0)
@@ -134,8 +139,6 @@ def match_metrics(opponents: Sequence[str], report: EvalReport) -> dict[str, Any
 
 def optimal_fraction(game: Game, choose: Callable[[Sequence[State]], Sequence[int]]) -> tuple[float, int]:
     """(fraction of positions where `choose` plays a minimax-optimal move, positions) over every reachable one."""
-    from mcts.minimax import MinimaxAgent
-    from training.alphazero.evaluation import reachable_positions
 
     oracle = MinimaxAgent(seed=0)
     states = reachable_positions(game)
@@ -196,10 +199,6 @@ def run_loop(
     checkpointed and `play(k)` plays and learns from k games. Returns the last metrics row.
     """
     import time
-
-    from games.base import derive_seed
-    from training import checkpoints
-    from training.config import to_toml
 
     best_score = -1.0
     if resume:

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 from games import Game, State
 from games.backgammon.cube import BEAVER, DOUBLE, DROP, ROLL, TAKE
+from games.backgammon.game import Backgammon
 from games.backgammon.state import PASS, game_number
 from games.base import split_turns
 
@@ -211,7 +212,6 @@ def read_mat(text: str, game: Game) -> tuple[tuple[str, str], list[tuple[State, 
     Rolls and plays, doubles, takes, drops and beavers become actions; 'Wins' lines are checked by the
     rules, not read. A ValueError names the game and line of anything the rules do not allow.
     """
-    from games.backgammon import Backgammon
 
     lines = text.splitlines()
     header = next((k for k, text in enumerate(lines) if re.match(r"^\s*\d+\s+[Pp]oint\s+[Mm]atch", text)), None)

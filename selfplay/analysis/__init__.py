@@ -22,6 +22,7 @@ from selfplay.analysis.core import (
 )
 from selfplay.analysis.records import GameRecord, read_records, sniff_game, stored_record
 from selfplay.analysis.report import format_json, format_text
+from selfplay.baselines.gnubg import find_gnubg
 
 DEFAULT_AGENTS: dict[str, tuple[str, ...]] = {
     "tictactoe": ("minimax",),
@@ -33,7 +34,6 @@ DEFAULT_LUCK_AGENTS: tuple[str, ...] = ("gnubg:ply=0", "td:builtin,ply=0")  # gn
 
 def default_agent_specs(game_name: str, luck: bool = False) -> tuple[str, ...]:
     """The specs to try, best first, for analysing (or, with `luck`, valuing the rolls of) a game."""
-    from selfplay.baselines.gnubg import find_gnubg
 
     specs = DEFAULT_LUCK_AGENTS if luck else DEFAULT_AGENTS.get(game_name, ())
     if find_gnubg() is None:

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from games import Game, State
 from games.spec import GameSpec
+from selfplay.arena.store import Store
 
 if TYPE_CHECKING:
     from selfplay.arena.store import StoredGame
@@ -88,7 +89,6 @@ def read_records(path: str | Path, game: GameSpec | None = None) -> list[GameRec
 
 def stored_record(db: str | Path, game_id: int) -> GameRecord:
     """Arena game `game_id` of the store `db` (opened read-only)."""
-    from selfplay.arena.store import Store
 
     if not Path(db).is_file():
         raise ValueError(f"no arena database at {db}")
@@ -108,7 +108,6 @@ def stored_games(db: str | Path, game: Game, agent: str = "") -> Iterator[tuple[
     Games come in id order (the order they were recorded); each list runs from the initial state to the end,
     chance nodes included.
     """
-    from selfplay.arena.store import Store
 
     if not Path(db).is_file():
         raise ValueError(f"no arena database at {db}")

@@ -8,17 +8,17 @@ from typing import IO
 from games import Game
 from games.agent import Agent
 from games.spec import GameSpec
+from selfplay.agents import AgentSpecError, make_agent
+from selfplay.analysis import default_agent_specs
 from selfplay.analysis.core import Analysis, analyse, count_turns, uses_equity
 from selfplay.analysis.records import GameRecord
 
 
 def make_analysis_agent(game: Game, spec: str | None, luck: bool = False, seed: int = 0) -> Agent:
     """The agent of `spec` for `game`, or the first default for the game that can be made (gnubg only where installed)."""
-    from selfplay.agents import AgentSpecError, make_agent
 
     if spec is not None:
         return make_agent(spec, game, seed=seed)
-    from selfplay.analysis import default_agent_specs
 
     errors = []
     for candidate in default_agent_specs(game.name, luck=luck):

@@ -38,6 +38,7 @@ from typing import Any
 from games import Game, State, Turn
 from games.agent import AgentSpecError, Evaluation, TurnAgent, check_options, cube_action_named, is_cube_decision
 from games.backgammon import PASS, BackgammonState, encode_position_id
+from games.base import split_turns
 
 SCRIPT = Path(__file__).with_name("gnubg_script.py")
 MARK = b"@selfplay@ "
@@ -274,7 +275,6 @@ class Gnubg:
         Each has the Position ID before the play (`board`), gnubg's `skill` mark ('', 'doubtful',
         'bad', 'very bad', by its thresholds 0.04/0.08/0.16) and `luck` of the roll. Passes are skipped.
         """
-        from games.base import split_turns
 
         plays = []
         for turn_start, turn in split_turns(start, actions):

@@ -13,6 +13,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from selfplay.analysis import format_json, format_text, read_records, stored_record
+from selfplay.analysis.plot import plot_analysis
+from selfplay.analysis.runner import analyse_record
 from selfplay.commands.gamearg import add_game_argument
 from training.run import atomic_write
 
@@ -51,9 +54,6 @@ def plot_paths(base: Path, n: int) -> list[Path]:
 
 def run(args: argparse.Namespace) -> int:
     """Read, analyse, print or write the report and the curve."""
-    from selfplay.analysis import format_json, format_text, read_records, stored_record
-    from selfplay.analysis.plot import plot_analysis
-    from selfplay.analysis.runner import analyse_record
 
     if (args.file is None) == (args.db is None):
         raise ValueError("give a record FILE or --db DB --game-id N (one of the two)")

@@ -25,6 +25,7 @@ from games.spec import GameSpec, GameSpecError, has_option
 from selfplay.arena import ratings
 from selfplay.arena.evaluate import Tally, play_scheduled
 from selfplay.arena.export import export_records
+from selfplay.arena.mat_export import mat_sessions, write_sessions
 from selfplay.arena.runner import (
     RAY_CHUNK,
     check_specs,
@@ -307,7 +308,6 @@ def _export_pdn(args: argparse.Namespace) -> int:
 
 
 def _export_mat(args: argparse.Namespace) -> int:
-    from selfplay.arena.mat_export import mat_sessions, write_sessions
 
     with Store(args.db, readonly=True) as store:
         if args.game_id is not None:

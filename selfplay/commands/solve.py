@@ -10,6 +10,12 @@ import numpy as np
 import games
 from games import State
 from selfplay.commands.gamearg import add_game_argument
+from selfplay.trainers.tabular import opponent_policy
+from training.tabular.dp import named_opponent, solve
+from training.tabular.mdp import build_mdp, outcome_probabilities
+from training.tabular.plots import plot_values
+from training.tabular.space import enumerate_states
+from training.tabular.table import save_table
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -72,10 +78,6 @@ def _positions(game: games.Game, texts: list[str] | None) -> list[tuple[State, s
 
 def run(args: argparse.Namespace) -> int:
     """Solve, print the report and the checks, then save and plot when asked."""
-    from selfplay.trainers.tabular import opponent_policy
-    from training.tabular.dp import named_opponent, solve
-    from training.tabular.mdp import build_mdp, outcome_probabilities
-    from training.tabular.space import enumerate_states
 
     if not 0.0 <= args.gamma <= 1.0:
         raise ValueError(f"--gamma must be in [0, 1], got {args.gamma}")
@@ -142,13 +144,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"greedy policy vs {name}: as X {_wdl(x)}; as O {_wdl(o)}{verdict}")
 
     if args.save:
-        from training.tabular.table import save_table
-
         meta = {"method": args.method, "opponent": args.opponent, "gamma": args.gamma, "symmetry": args.symmetry}
         print(f"table: tabular:{save_table(args.save, full, sol.q, meta)}")
     if args.plot:
-        from training.tabular.plots import plot_values
-
         positions = _positions(game, args.position)
         optimal = sol.optimal()
         values, best = [], []

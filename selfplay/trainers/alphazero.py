@@ -16,8 +16,16 @@ import time
 from pathlib import Path
 from typing import Any
 
+from games import make
+from games.spec import GameSpec
+from selfplay.arena.evaluate import ArenaEvaluator
 from selfplay.commands.gamearg import add_game_argument, name_only_game_type
 from training import config
+from training.alphazero.agent import agent_spec, export_network, parse_play_defaults
+from training.alphazero.config import AlphaZeroConfig
+from training.alphazero.loop import train_run
+from training.parallel import prepare_backend
+from training.run import RunFolder
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -33,7 +41,6 @@ def default_config(game: str) -> Path | None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add `train alphazero`."""
-    from training.alphazero.config import AlphaZeroConfig
 
     p = sub.add_parser(
         "alphazero",
@@ -70,7 +77,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def build_config(args: argparse.Namespace) -> Any:
     """The run's AlphaZeroConfig, resolved in the order of config.PRECEDENCE; checked."""
-    from training.alphazero.config import AlphaZeroConfig
 
     saved = Path(args.out) / "config.toml"
     resuming = args.resume and saved.is_file()
@@ -94,9 +100,6 @@ def build_config(args: argparse.Namespace) -> Any:
 
 def make_evaluator(cfg: Any, out: str | Path, progress: bool = True) -> Any:
     """The arena evaluator of a run: `az:PATH,sims=eval.sims` agents, games in eval.db (default OUT/arena.sqlite)."""
-    from games.spec import GameSpec
-    from selfplay.arena.evaluate import ArenaEvaluator
-    from training.alphazero.agent import agent_spec
 
     e, out = cfg.eval, Path(out)
     who = "bare network (argmax)" if e.sims == 0 else f"network + MCTS, {e.sims} simulations"
@@ -110,16 +113,11 @@ def make_evaluator(cfg: Any, out: str | Path, progress: bool = True) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Train, print one line per iteration, and say where the network is."""
-    from training.alphazero.loop import train_run
-    from training.parallel import prepare_backend
-    from training.run import RunFolder
 
     RunFolder(args.out).check(args.resume)  # before anything is written
     if (args.export_from or args.play_defaults) and not args.export:
         raise ValueError("--export-from and --play-defaults need --export PT")
     if args.export:
-        from training.alphazero.agent import parse_play_defaults
-
         parse_play_defaults(args.play_defaults)  # a bad option fails before hours of training
     cfg = build_config(args)
     prepare_backend(cfg.backend, cfg.ray_address or None)
@@ -128,9 +126,6 @@ def run(args: argparse.Namespace) -> int:
     rows = train_run(cfg, args.out, resume=args.resume, progress=not args.no_progress, evaluate=evaluate)
     wall = time.perf_counter() - t0
     if args.export:
-        from games import make
-        from training.alphazero.agent import export_network
-
         src = args.export_from or Path(args.out) / "best.pt"
         print(f"exported: {export_network(src, args.export, make(cfg.game), args.play_defaults)} (from {src})")
     print(

@@ -19,8 +19,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+from games.spec import GameSpec
+from selfplay.arena.evaluate import ArenaEvaluator
 from selfplay.commands.gamearg import add_game_argument, name_only_game_type
-from training import config
+from training import checkpoints, config, dqn, pg
+from training.dqn import DQNConfig
+from training.pg import PGConfig
+from training.run import RunFolder
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -35,10 +40,7 @@ LEARNERS = {
 def config_class(learner: str) -> type:
     """DQNConfig or PGConfig."""
     if learner == "dqn":
-        from training.dqn import DQNConfig
-
         return DQNConfig
-    from training.pg import PGConfig
 
     return PGConfig
 
@@ -105,8 +107,6 @@ def build_config(args: argparse.Namespace) -> Any:
 
 def make_evaluator(learner: str, cfg: Any, out: Path, db: str | Path | None, progress: bool = True) -> Any:
     """The arena evaluator of a run: its checkpoints as `LEARNER:PATH` (greedy), games in `db` (default OUT/arena.sqlite)."""
-    from games.spec import GameSpec
-    from selfplay.arena.evaluate import ArenaEvaluator
 
     return ArenaEvaluator(
         GameSpec.parse(cfg.game), lambda path: f"{learner}:{path.as_posix()}", db=db or out / "arena.sqlite",
@@ -119,13 +119,7 @@ def run(args: argparse.Namespace) -> int:
     """Train (or resume) one run, with a tqdm bar of games and a line per evaluation."""
     from tqdm import tqdm
 
-    from training import checkpoints
-    from training.run import RunFolder
-
-    if args.learner == "dqn":
-        from training.dqn import train
-    else:
-        from training.pg import train
+    train = dqn.train if args.learner == "dqn" else pg.train
 
     out = Path(args.out)
     RunFolder(out).check(args.resume)  # before anything is written

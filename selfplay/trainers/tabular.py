@@ -18,6 +18,10 @@ from games import Game
 from selfplay.agents import make_agent
 from selfplay.commands.gamearg import add_game_argument
 from training import config
+from training.run import RunFolder
+from training.tabular.learn import METHODS, TabularConfig, config_dict, train
+from training.tabular.plots import plot_curves
+from training.tabular.table import save_table
 
 NAMED_OPPONENTS = ("random", "minimax", "self")
 
@@ -36,7 +40,6 @@ def opponent_policy(spec: str, game: Game, seed: int) -> Any:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add `train tabular`."""
-    from training.tabular.learn import METHODS, TabularConfig
 
     p = sub.add_parser(
         "tabular",
@@ -65,7 +68,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def build_config(args: argparse.Namespace) -> dict[str, Any]:
     """TabularConfig fields, resolved in the order of config.PRECEDENCE (--alpha 1/n is 0)."""
-    from training.tabular.learn import TabularConfig
 
     layers = [config.load_toml(args.config)] if args.config else []
     values = config.resolve(TabularConfig, layers, config.flag_values(args), args.set)
@@ -81,11 +83,6 @@ def build_config(args: argparse.Namespace) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     """Train each requested method and write its run folder and the comparison plot."""
     from tqdm import tqdm
-
-    from training.run import RunFolder
-    from training.tabular.learn import METHODS, TabularConfig, config_dict, train
-    from training.tabular.plots import plot_curves
-    from training.tabular.table import save_table
 
     game = args.game.make()
     values = build_config(args)

@@ -12,9 +12,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+import games
 from games import Game, State
 from mcts.minimax import MinimaxAgent
-from training.alphazero.net import NetEvaluator, PolicyValueNet, encode
+from training import checkpoints
+from training.alphazero.config import NetConfig
+from training.alphazero.net import NetEvaluator, PolicyValueNet, encode, make_net
 
 
 def reachable_positions(game: Game) -> list[State]:
@@ -74,11 +77,6 @@ def minimax_agreement(game: Game, net: PolicyValueNet, device: str = "cpu", batc
 def main(argv: Sequence[str] | None = None) -> int:
     """`python -m training.alphazero.evaluation CHECKPOINT`: the minimax agreement of a network's argmax."""
     import argparse
-
-    import games
-    from training import checkpoints
-    from training.alphazero.config import NetConfig
-    from training.alphazero.net import make_net
 
     p = argparse.ArgumentParser(description="How often a network's argmax is a minimax-optimal move.")
     p.add_argument("checkpoint", help="an alphazero checkpoint (best.pt, models/...)")

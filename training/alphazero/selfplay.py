@@ -337,7 +337,7 @@ def play_games(
 _worker_net: dict[tuple, PolicyValueNet] = {}
 
 
-def _play_chunk(task: tuple, shared: dict[str, np.ndarray] | Any) -> tuple[Samples, Stats]:
+def play_chunk(task: tuple, shared: dict[str, np.ndarray] | Any) -> tuple[Samples, Stats]:
     """Worker entry: (chunk index, game name, config dict, n_games, seed) and the iteration's weights -> samples.
 
     `shared` is the weights (a network in this worker, on the run's device when this machine has it)
@@ -406,14 +406,14 @@ class SelfPlayPool:
             threads = torch.get_num_threads()
             try:
                 for t in tasks:
-                    out[t[0]] = _play_chunk(t, payload)
+                    out[t[0]] = play_chunk(t, payload)
                     if progress:
                         progress(t[3])
             finally:
                 torch_threads(threads)
         else:
             shared = self.backend.put(payload) if payload is weights else payload
-            for i, r in self.backend.map(_play_chunk, tasks, shared=(shared,)):
+            for i, r in self.backend.map(play_chunk, tasks, shared=(shared,)):
                 out[i] = r
                 if progress:
                     progress(sizes[i])

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+import games
 from games import Game
 from training.parallel import Backend, make_backend
 from training.td.config import TDConfig
@@ -39,7 +40,6 @@ def worker_setup(game: Game, cfg: TDConfig) -> tuple[str, dict[str, Any], dict[s
 
 def worker_init(game_name: str, options: dict[str, Any], cfg_dict: dict[str, Any]) -> None:
     """A worker process's setup: one thread, the game, a network of the run's shape and its traces."""
-    import games
 
     single_threaded()
     game = games.make(game_name, **options)

@@ -316,8 +316,8 @@ def test_the_server_gets_the_weights_once_per_iteration_and_the_workers_never(we
     loads, payloads = [], []
     real_load = LocalServer.load
     monkeypatch.setattr(LocalServer, "load", lambda self, w: (loads.append(w), real_load(self, w)))
-    real_chunk = selfplay_module._play_chunk
-    monkeypatch.setattr(selfplay_module, "_play_chunk", lambda t, p: (payloads.append(p), real_chunk(t, p))[1])
+    real_chunk = selfplay_module.play_chunk
+    monkeypatch.setattr(selfplay_module, "play_chunk", lambda t, p: (payloads.append(p), real_chunk(t, p))[1])
     cfg = config('selfplay.inference="server"', "selfplay.games=6", "selfplay.parallel_games=2")  # 3 chunks
     pool = SelfPlayPool(1)
     try:

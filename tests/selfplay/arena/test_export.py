@@ -1,8 +1,6 @@
 """Arena records as game records: the tags the arena adds, the PDN file `selfplay arena export` writes."""
 
 import hashlib
-import subprocess
-import sys
 from types import SimpleNamespace
 
 import games
@@ -78,7 +76,8 @@ def test_the_exported_file_is_the_one_written_before_the_layering_step(tmp_path)
     )
 
 
-def test_checkers_does_not_import_its_pdn_module():
-    code = "import sys, games.checkers; print('games.checkers.pdn' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "False"
+def test_pdn_replays_on_the_game_it_is_given():
+    """The PDN reader takes its game (it never builds one: the game's module imports the reader, not back)."""
+    (record,) = pdn.reads('[Event "x"]\n\n1. 11-15 23-19 *\n', PDN_GAME)
+    assert record.start().game is PDN_GAME and record.final_state().game is PDN_GAME
+    assert [record.start().action_to_string(a) for a in record.actions()[:1]] == ["11-15"]

@@ -73,7 +73,7 @@ PLAYABLE = {
     "alphabeta": "alphabeta:depth=1",
     "mcts": "mcts:sims=2",
     "pubeval": "pubeval",
-    "td": "td:builtin",
+    "td": "td:builtin,ply=0",  # the 2-ply default plays the same cube code: test_td_at_its_default_plays_a_match
     "gnubg": "gnubg:ply=0",
 }
 REFUSED = {  # kind -> a spec; refused for the cube game before any file is read
@@ -95,16 +95,29 @@ def test_every_agent_kind_is_listed_here():
 def test_agent_kind_plays_a_money_game_and_a_match(kind, game):
     if kind == "gnubg" and find_gnubg() is None:
         pytest.skip("GNU Backgammon (gnubg) is not installed")
-    agent = make_agent(PLAYABLE[kind], game, seed=3)
-    opponent = make_agent("td:builtin", game, seed=4)
+    check_plays_a_whole_game(PLAYABLE[kind], game)
+
+
+def check_plays_a_whole_game(spec: str, game) -> None:
+    """`spec` plays a whole money game or match against td:builtin at 0-ply (fast; its cube decisions are
+    the same code at every ply) and the result is a decided, zero-sum payoff."""
+    agent = make_agent(spec, game, seed=3)
+    opponent = make_agent("td:builtin,ply=0", game, seed=4)
     try:
         record = play_game(game, [agent, opponent], seed=11)
     finally:
         agent.close()
     assert record.result in ("1-0", "0-1")
     assert sorted(record.payoffs) == sorted((-record.payoffs[0], record.payoffs[0])) and record.payoffs[0] != 0
-    if game.match_length:
+    if game.cube.match_length:
         assert abs(record.payoffs[0]) == 1.0  # a match pays one match win
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("game", [MONEY, MATCH3], ids=["money", "match3"])
+def test_td_at_its_default_plays_a_money_game_and_a_match(game):
+    """td:builtin as shipped (2-ply) through a whole money game and 3-point match (minutes: a slow test)."""
+    check_plays_a_whole_game("td:builtin", game)
 
 
 @pytest.mark.parametrize("kind", sorted(REFUSED))

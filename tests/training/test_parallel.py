@@ -156,6 +156,7 @@ def az_run(out, *extra):
     assert main(args) == 0
 
 
+@pytest.mark.slow  # a minute; the samples and TD weights are compared on Ray in the fast tests above
 @needs_ray
 def test_alphazero_run_reaches_the_same_weights_and_games_with_ray(tmp_path, ray_cluster, one_torch_thread):
     az_run(tmp_path / "local", "--set", "selfplay.workers=2")

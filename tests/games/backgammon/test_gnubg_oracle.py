@@ -61,8 +61,9 @@ def check_positions(positions: list) -> None:
         assert mine == theirs_map, f"{pid} roll {a}-{b}: move texts differ"
 
 
-def test_our_legal_afterstates_equal_gnubgs_on_200_random_positions():
-    check_positions(random_positions(200, seed=4))
+def test_our_legal_afterstates_equal_gnubgs_on_60_random_positions():
+    """Every roll of 60 random positions (1,260 positions with dice); the slow test below takes 2,000."""
+    check_positions(random_positions(60, seed=4))
 
 
 @pytest.mark.slow

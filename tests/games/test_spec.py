@@ -7,6 +7,7 @@ import pytest
 import games
 from games.spec import GameSpec, GameSpecError, make_game, options_text, parse_game_spec
 from selfplay.cli import main
+from selfplay.commands.gamearg import game_type, name_only_game_type
 
 
 def test_options_are_converted_to_the_declared_types():
@@ -118,8 +119,6 @@ def test_every_command_with_game_reads_the_spec_syntax(argv, capsys):
 
 
 def test_the_game_argument_is_parsed_once_into_a_game_spec():
-    from selfplay.commands.gamearg import game_type, name_only_game_type
-
     assert game_type("backgammon,scoring=gammons") == GameSpec.parse("backgammon") == GameSpec("backgammon")
     assert name_only_game_type("td")("tictactoe") == "tictactoe"  # the name, as the learner's config records it
 

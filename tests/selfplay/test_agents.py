@@ -1,5 +1,6 @@
 """Agents from spec strings: random and minimax, and the spec errors users see."""
 
+import inspect
 from pathlib import Path
 
 import pytest
@@ -8,6 +9,10 @@ import games
 from games.agent import Agent, Evaluation, TurnAgent
 from selfplay.agents import AgentSpec, AgentSpecError, MinimaxAgent, RandomAgent, make_agent
 from selfplay.arena.match import play_game
+from training.td import agent as td_agent
+from training.td import checkpoint as td_checkpoint
+from training.td import options as td_options
+from training.td.checkpoint import BUILTIN, checkpoint_file
 
 GAME = games.make("tictactoe")
 
@@ -206,27 +211,21 @@ def test_turn_agent_plays_its_chosen_turn_then_replans_off_the_path():
 
 
 def test_the_td_option_schema_is_defined_once_for_the_agent_and_its_checkpoints():
-    import inspect
-
-    from training.td import agent, checkpoint, options
-
-    assert agent.SPEC_OPTIONS is options.SPEC_OPTIONS
-    assert agent.parse_play_defaults is checkpoint.parse_play_defaults is options.parse_play_defaults
-    assert agent.agent_options is options.agent_options
+    assert td_agent.SPEC_OPTIONS is td_options.SPEC_OPTIONS
+    assert td_agent.parse_play_defaults is td_checkpoint.parse_play_defaults is td_options.parse_play_defaults
+    assert td_agent.agent_options is td_options.agent_options
     # no cycle: the checkpoint module reads the schema from training.td.options, never from the agent
-    assert "training.td.agent" not in inspect.getsource(checkpoint)
-    source = inspect.getsource(options)
+    assert "training.td.agent" not in inspect.getsource(td_checkpoint)
+    source = inspect.getsource(td_options)
     assert "training.td.agent" not in source and "training.td.checkpoint" not in source
-    assert options.parse_play_defaults("ply=2,exact=true") == {"ply": 2, "exact": True}
+    assert td_options.parse_play_defaults("ply=2,exact=true") == {"ply": 2, "exact": True}
     with pytest.raises(AgentSpecError, match="agent 'td' has no option 'depth'"):
-        options.parse_play_defaults("depth=2")
+        td_options.parse_play_defaults("depth=2")
     with pytest.raises(AgentSpecError, match="ply must be 0, 1 or 2"):
-        options.parse_play_defaults("ply=3")
+        td_options.parse_play_defaults("ply=3")
 
 
 def test_builtin_names_the_shipped_network_in_one_place():
-    from training.td.checkpoint import BUILTIN, checkpoint_file
-
     assert checkpoint_file("builtin") == BUILTIN and checkpoint_file("builtin", games.make("backgammon")) == BUILTIN
     assert checkpoint_file("runs/x.pt") == Path("runs/x.pt")
     with pytest.raises(AgentSpecError, match="td:builtin is a backgammon network; train one for checkers") as e:

@@ -177,7 +177,11 @@ def test_the_cycle_finder_finds_a_cycle_and_ignores_type_checking_imports() -> N
     graph = {"games.a": {"games.b": 1}, "games.b": {"games.c": 1}, "games.c": {"games.a": 3}, "games.d": {}}
     assert find_cycles(graph) == [["games.a", "games.b", "games.c"]]
     src = "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from games.a import X\nimport games.b\n"
-    assert [m for _, m, _ in imported_modules(ast.parse(src), "games.c")] == ["typing", "typing.TYPE_CHECKING", "games.b"]
+    assert [m for _, m, _ in imported_modules(ast.parse(src), "games.c")] == [
+        "typing",
+        "typing.TYPE_CHECKING",
+        "games.b",
+    ]
 
 
 def test_the_checker_sees_imports_inside_functions() -> None:

@@ -468,8 +468,7 @@ class Checkers(Game):
         return game_text(all_tags, moves, result, first.mover == 0)
 
     def parse_records(self, text: str) -> list[tuple[State, list[int], dict[str, str]]]:
-        """Every game of a PDN text as (start, actions, tags); ValueError naming the line for bad input.
-        """
+        """Every game of a PDN text as (start, actions, tags); ValueError naming the line for bad input."""
         out = []
         for g in pdn.reads(text, self):
             out.append((g.start(), g.actions(), dict(g.tags)))

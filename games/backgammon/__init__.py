@@ -64,7 +64,9 @@ def make_backgammon(
 ) -> Backgammon:
     """The registry's factory: the cube game for `cube="money"` or `match=N`, else the cubeless one."""
     if cube is None and match is None:
-        return Backgammon(scoring=scoring, jacoby=jacoby, beavers=beavers, features=features)
+        if jacoby is not None or beavers is not None:
+            raise ValueError("backgammon options jacoby and beavers belong to money play: add cube='money'")
+        return Backgammon(scoring=scoring, features=features)
     return CubeBackgammon(scoring=scoring, cube=cube, match=match, jacoby=jacoby, beavers=beavers, features=features)
 
 

@@ -53,15 +53,9 @@ class Backgammon(Game):
     def __init__(
         self,
         scoring: str = "gammons",
-        cube: str | None = None,
-        match: object = None,
-        jacoby: object = None,
-        beavers: object = None,
         features: str = "none",
     ):
         check_scoring(scoring)
-        if jacoby is not None or beavers is not None:
-            raise ValueError("backgammon options jacoby and beavers belong to money play: add cube='money'")
         self.scoring = scoring
         self.max_payoff = 3.0 if scoring == "gammons" else 1.0
         self._set_features(features)

@@ -1,4 +1,4 @@
-"""Backgammon: full rules with dice as chance nodes, gnubg notation and GNU Backgammon Position IDs.
+"""Backgammon positions and their rules: dice as chance nodes, gnubg notation, GNU Backgammon Position IDs.
 
 Rules (money game, cubeless):
 - Standard start, 15 checkers each: two on the 24-point, five on the 13, three on the 8, five
@@ -24,7 +24,8 @@ Rules (money game, cubeless):
 - The game ends as soon as a player has borne off all 15. Payoffs: single game 1, gammon 2 (the
   loser has borne off none), backgammon 3 (the loser has borne off none and still has a checker
   on the bar or in the winner's home board). `games.make("backgammon", scoring="winloss")`
-  scores every win as 1 instead. There is no doubling cube yet (every game is cubeless).
+  scores every win as 1 instead. These states are cubeless; the cube and match games' states
+  (games/backgammon/cube.py) extend them.
 
 Action ids (mover's view): one checker moved with one die, id = (source - 1) * 6 + (die - 1)
 for source 1..24 or 25 = the bar, so ids 0..149; `PASS` = 150 is the only legal action when the

@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
         nd, dt, dp = (answer["mwc"] if "mwc" in answer else answer["cube"])[1:]
         double, reply = gnubg_cube_words(answer["action"])
         word = state.action_to_string(action)
-        if state.cube_decision == "double":
+        if state.cube.decision == "double":
             right = "double" if double else "roll"
             best, got = max(nd, min(dt, dp)), (min(dt, dp) if word == "double" else nd)
         else:
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
             right = reply if reply in legal else "take"
             best, got = min(dt, dp), (dp if word == "drop" else dt)
             best, got = -best, -got  # the taker's view
-        key = f"{state.cube_decision}: td {word}, gnubg {right}"
+        key = f"{state.cube.decision}: td {word}, gnubg {right}"
         counts[key] += 1
         loss[key] += best - got
         return action

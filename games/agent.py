@@ -1,6 +1,7 @@
 """The agent contract: what every player on the platform implements, low in the stack.
 
-`Agent` picks one decision at a time (`act`) and may say more (`policy`, `evaluate`);
+`Agent` picks one decision at a time (`act`) and may say more (`policy`, `evaluate`, and
+`act_with_info`: the action with the evaluation that chose it, from one search);
 `TurnAgent` is for players that choose whole turns (backgammon plays, checkers jump chains):
 it implements `act` once from `choose_turn`, keeping the rest of the chosen turn as a plan
 while the game stays on the expected path. Agents declare the games they play (`games`, or
@@ -19,6 +20,8 @@ always take. Agents with a cube model (td, gnubg) override it; `evaluate` at a c
 
 from __future__ import annotations
 
+import argparse
+import math
 import random
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -71,6 +74,11 @@ class Agent:
     identity: str = ""  # the spec plus a hash of any checkpoint (set by the registry)
     checkpoint_path: Path | None = None  # the file it loaded, if any (hashed into the identity)
     kind: ClassVar[str] = ""  # the spec kind it is registered under (`random`, `td`, ...)
+    # The spec options the kind accepts (key -> type, as `check_options` takes them) and the defaults that never
+    # depend on other options or a checkpoint: `selfplay.agents.canonical_spec` writes a spec from these (values
+    # converted and written one way, keys sorted, an option equal to its default left out). None: not declared.
+    option_types: ClassVar[dict[str, Any] | None] = None
+    option_defaults: ClassVar[dict[str, Any]] = {}
     games: ClassVar[tuple[str, ...] | None] = None  # the games it plays; None: any game
     rng: random.Random | np.random.Generator | None = None
 
@@ -97,6 +105,16 @@ class Agent:
     def evaluate(self, state: State) -> Evaluation | None:
         """The agent's value of `state` and its ranked moves, when it can say."""
         return None
+
+    def act_with_info(self, state: State) -> tuple[int, Evaluation | None]:
+        """The action played from `state` and the evaluation it was chosen by, from one decision.
+
+        Agents whose search is random (MCTS, AlphaZero) override it to search once, so the ranked
+        moves shown with a move are the ones that chose it. The default asks `evaluate` and then `act`,
+        which agree for agents that decide deterministically from what they evaluate.
+        """
+        info = self.evaluate(state)
+        return self.act(state), info
 
     def cube_action(self, state: State) -> int:
         """The action at a cube decision (`state.cube.decision` set); default: never double, always take."""
@@ -155,6 +173,7 @@ class RandomAgent(Agent):
     """Uniformly random legal actions from a seeded generator; at a cube decision the simple policy (no double, take)."""
 
     kind = "random"
+    option_types: ClassVar[dict[str, Any] | None] = {}
 
     def __init__(self, seed: int | None = None):
         self.rng = random.Random(seed)
@@ -223,6 +242,68 @@ def play_default_options(kind: str, text: str, accepted: dict[str, type]) -> dic
     return check_options(kind, "PATH", {k.strip(): v.strip() for k, v in pairs}, accepted, needs_arg=True)
 
 
+class Number:
+    """A number type with its range: `Number(float, low=0)` reads "1.4", refuses "nan", "inf" and "-1".
+
+    The one check of numeric input: agent options (`check_options` treats a plain `float` as
+    `Number(float)` and a plain `int` as `Number(int)`) and float flags (`Number.flag`) alike. `low`/`high`
+    are inclusive bounds, `above`/`below` exclusive ones. Called on text it returns the number or raises
+    ValueError saying what is accepted ("must be >= 0", "is not a finite number").
+    """
+
+    def __init__(
+        self,
+        kind: type = float,
+        low: float | None = None,
+        high: float | None = None,
+        *,
+        above: float | None = None,
+        below: float | None = None,
+    ):
+        self.kind, self.low, self.high, self.above, self.below = kind, low, high, above, below
+        bounds = [f">= {low:g}" if low is not None else "", f"> {above:g}" if above is not None else "",
+                  f"<= {high:g}" if high is not None else "", f"< {below:g}" if below is not None else ""]  # fmt: skip
+        whole_pair = kind is int and low is not None and high == low + 1
+        self.range = f"{low} or {high}" if whole_pair else " and ".join(b for b in bounds if b)
+        self.__name__ = f"{low}|{high}" if whole_pair else kind.__name__ + (f" {self.range}" if self.range else "")
+
+    def __call__(self, text: str | float) -> Any:
+        word = str(text).strip()
+        try:
+            value = self.kind(word)
+        except ValueError:
+            if "|" in self.__name__:
+                raise ValueError(f"must be {self.range}") from None
+            raise ValueError(f"is not a{'n' if self.kind is int else ''} {self.__name__}") from None
+        if self.kind is float and not math.isfinite(value):
+            raise ValueError(f"is not a finite number (a {self.__name__})")
+        if (
+            (self.low is not None and value < self.low)
+            or (self.above is not None and value <= self.above)
+            or (self.high is not None and value > self.high)
+            or (self.below is not None and value >= self.below)
+        ):
+            raise ValueError(f"must be {self.range}")
+        return value
+
+    def flag(self) -> Any:
+        """The argparse type of a flag taking this number: its error reads `argument --flag: 'nan' is not ...`."""
+
+        def parse(text: str) -> Any:
+            try:
+                return self(text)
+            except ValueError as e:
+                raise argparse.ArgumentTypeError(f"{text!r} {e}") from None
+
+        parse.__name__ = self.__name__
+        return parse
+
+
+def option_type(t: type | Number) -> Any:
+    """The converter of one option type: plain float and int become `Number`s (finite, whole)."""
+    return Number(t) if t in (float, int) else t
+
+
 def check_options(
     kind: str, arg: str | None, options: dict[str, str], accepted: dict[str, type], needs_arg: bool = False
 ) -> dict[str, Any]:
@@ -236,8 +317,10 @@ def check_options(
     for key, value in options.items():
         if key not in accepted:
             raise AgentSpecError(f"agent {kind!r} has no option {key!r}; options: {accepted_text}")
+        convert = option_type(accepted[key])
         try:
-            converted[key] = accepted[key](value)
-        except ValueError:
-            raise AgentSpecError(f"agent {kind!r}: option {key}={value!r} is not a {accepted[key].__name__}") from None
+            converted[key] = convert(value)
+        except ValueError as e:
+            why = e if isinstance(convert, Number) else f"is not a {accepted[key].__name__}"
+            raise AgentSpecError(f"agent {kind!r}: option {key}={value!r} {why}; options: {accepted_text}") from None
     return converted

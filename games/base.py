@@ -186,6 +186,11 @@ class Game(ABC):
             lines.append(turn_start.turn_to_string(turn))
         return "\n".join(lines) + "\n"
 
+    def resignation_tags(self, state: State, resigner: int, note: str) -> dict[str, str]:
+        """The record tags of a game that `resigner` resigned at `state` (`record_text` writes them as its result):
+        by default `Result` is `note`, e.g. 'X (you) resigns; O (minimax) wins'. Games override the form."""
+        return {"Result": note}
+
     def parse_record(self, text: str) -> tuple[State, list[int], dict[str, str]]:
         """(start state, actions, tags) of a record as `record_text` writes it; one game only.
 
@@ -373,8 +378,13 @@ class State(ABC):
             state = state.apply(a)
         return " ".join(parts)
 
-    def render(self, viewer: int | None = None, color: bool = False, last: Sequence[int] = ()) -> str:
+    def render(
+        self, viewer: int | None = None, color: bool = False, last: Sequence[int] = (), before: State | None = None
+    ) -> str:
         """The board for a screen: `viewer`'s side at the bottom, ANSI colour, the last move marked.
+
+        `before` is the position `last` was played from, where known: a game may name the move from it
+        (backgammon writes its hits, `13/7*`), as `before.turn_to_string(last)` does.
 
         The default is `str(self)`; games override it for a richer picture.
         """

@@ -65,11 +65,16 @@ def option_types(name: str) -> dict[str, tuple[type | None, bool, Any]]:
 
 
 def options_text(name: str) -> str:
-    """'scoring=<str> (default gammons), ...': the options a game accepts, for error lines and help."""
+    """'scoring=<str> (default gammons), ...': the options a game accepts, for error lines and help.
+
+    A factory whose parameter default stands for something else (backgammon's `jacoby=None`: on in money
+    play) says what in its `option_defaults` ({option: text}), printed in place of the parameter's default.
+    """
+    said = getattr(games.game_factory(name), "option_defaults", {})
     parts = []
     for key, (kind, optional, default) in option_types(name).items():
         kind_text = "value" if kind is None else kind.__name__ + ("|none" if optional else "")
-        parts.append(f"{key}=<{kind_text}> (default {format_value(default)})")
+        parts.append(f"{key}=<{kind_text}> (default {said.get(key, format_value(default))})")
     return ", ".join(parts) or "none"
 
 

@@ -33,6 +33,8 @@ __all__ = [
     "TurnAgent",
     "agent_class",
     "agent_name",
+    "canonical_identity",
+    "canonical_spec",
     "check_options",
     "make_agent",
     "spec_identity",
@@ -43,10 +45,10 @@ __all__ = [
 class AgentSpec:
     """An agent spec: its kind, positional argument (a path, say) and options, as text, read once by `parse`.
 
-    `str(spec)` is the text it was parsed from, stripped: the agent's name in the arena (two spellings
-    of one agent stay two names, as they are stored), parsed back to an equal spec. A spec built from its
-    parts writes itself `kind[:ARG][,key=value...]`. The options stay text: each kind converts and checks
-    its own (`check_options`) when it is made.
+    `str(spec)` is the text it was parsed from, stripped, parsed back to an equal spec. A spec built from
+    its parts writes itself `kind[:ARG][,key=value...]`. The options stay text: each kind converts and checks
+    its own (`check_options`) when it is made. An option given twice is an error. `canonical_spec(spec)`
+    is the one spelling of the agent (its name in the arena), whatever order and number format were typed.
     """
 
     kind: str
@@ -60,8 +62,11 @@ class AgentSpec:
             object.__setattr__(self, "text", self.kind + (":" + ",".join(parts) if parts else ""))
 
     @classmethod
-    def parse(cls, text: str) -> AgentSpec:
-        """Split 'kind:ARG,key=value' into kind, ARG (or None) and options; AgentSpecError on empty parts."""
+    def parse(cls, text: str, repeats: bool = False) -> AgentSpec:
+        """Split 'kind:ARG,key=value' into kind, ARG (or None) and options; AgentSpecError on empty parts.
+
+        An option given twice is an error (`repeats`: the last one counts, as stored names of old arenas have it).
+        """
         if not isinstance(text, str) or not text.strip():
             raise AgentSpecError(f"empty agent spec; known kinds: {', '.join(sorted(AGENT_KINDS))}")
         kind, colon, rest = text.strip().partition(":")
@@ -76,6 +81,11 @@ class AgentSpec:
                 key, _, value = item.partition("=")
                 if not key.strip() or not value.strip():
                     raise AgentSpecError(f"agent spec {text!r}: option {item!r} needs key=value")
+                if key.strip() in options and not repeats:
+                    raise AgentSpecError(
+                        f"agent spec {text!r} gives option {key.strip()!r} twice; give each option once"
+                    )
+                options.pop(key.strip(), None)
                 options[key.strip()] = value.strip()
             elif arg is None:
                 arg = item
@@ -116,10 +126,63 @@ def make_agent(spec: AgentSpec | str, game: Game, seed: int | None = None) -> Ag
     if reason is not None:
         raise AgentSpecError(f"agent {spec.kind!r} {reason}")
     agent = cls.from_spec(game, seed, spec.arg, spec.options)
-    agent.spec = str(spec)
+    agent.spec = str(canonical_spec(spec))
     checkpoint = agent.checkpoint_path or spec.arg  # the file it loaded (an agent may resolve its argument to one)
     agent.identity = spec_identity(agent.spec, None if checkpoint is None else str(checkpoint))
     return agent
+
+
+def _option_text(value: object) -> str:
+    """An option's value written one way: ints plainly, floats shortest (1.40 -> 1.4), booleans true/false."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def canonical_spec(spec: AgentSpec | str) -> AgentSpec:
+    """The one spelling of an agent: `kind[:ARG][,key=value...]` with the keys sorted, each value converted by the
+    kind's declared type (`Agent.option_types`) and written one way (`mcts:sims=010,c=1.40` -> `mcts:c=1.4,sims=10`),
+    and an option equal to the kind's declared default (`Agent.option_defaults`) left out (`mcts:sims=400` -> `mcts`).
+
+    The agent it names plays exactly as the spec it was written from. A kind that declares no option types keeps
+    its values as typed (sorted); a spec with an unknown kind or a bad option comes back as parsed, with its
+    options sorted, for `make_agent` to refuse with its own error. AgentSpecError where the text does not parse.
+    """
+    if not isinstance(spec, AgentSpec):
+        spec = AgentSpec.parse(spec)
+    items = dict(spec.items)
+    try:
+        cls = agent_class(spec.kind)
+    except (AgentSpecError, ImportError):
+        cls = None
+    types = None if cls is None else cls.option_types
+    if types is not None:
+        try:
+            converted = check_options(spec.kind, spec.arg, items, types, needs_arg=spec.arg is not None)
+        except AgentSpecError:
+            converted = None
+        if converted is not None:
+            defaults = cls.option_defaults  # type: ignore[union-attr]
+            items = {k: _option_text(v) for k, v in converted.items() if not (k in defaults and defaults[k] == v)}
+    return AgentSpec(spec.kind, spec.arg, tuple(sorted(items.items())))
+
+
+def canonical_identity(name: str) -> str:
+    """A stored agent name (a spec, '#' and a checkpoint hash where it loads a file) in canonical form.
+
+    How old arena databases are migrated: two spellings of one agent become one name. A name that is no
+    spec (a class name, a kind this process lacks) is kept as it is; a repeated option counts once, the last.
+    """
+    spec, hash_mark, digest = name.rpartition("#")
+    if not (hash_mark and len(digest) == 8 and all(c in "0123456789abcdef" for c in digest)):
+        spec, digest = name, ""
+    try:
+        text = str(canonical_spec(AgentSpec.parse(spec, repeats=True)))
+    except AgentSpecError:
+        return name
+    return text + (f"#{digest}" if digest else "")
 
 
 def spec_identity(spec: str, arg: str | None) -> str:

@@ -4,17 +4,35 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import select
 import sqlite3
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from selfplay import __version__
 from selfplay.registry import COMMANDS  # one line per sub-command module (selfplay/registry.py)
 
 
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (`selfplay arena run: error: argument --game: ...`), exit 2.
+
+    argparse prints the whole usage before each error; the line names the flag and what it accepts, and
+    `-h` gives the usage. Sub-command parsers are made of this class too.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        """Print `PROG: error: MESSAGE` (its first line) and exit with status 2."""
+        line = message.splitlines()[0] if message else "bad arguments"
+        if "arguments are required" in line:
+            line += f" (see {self.prog} -h)"
+        self.exit(2, f"{self.prog}: error: {line}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered sub-command."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="selfplay",
         description="Board-game self-play research platform: engines, search, learners and an arena.",
     )
@@ -28,7 +46,25 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point: parse, run, and turn expected failures into one-line errors."""
+    """Entry point: parse, run, and turn expected failures into one-line errors.
+
+    Standard output is line-buffered, so what a command has printed (its header above all) reaches a
+    redirected file at once and survives an interrupt or a kill. When the reader of a pipe goes away
+    (`selfplay ratings | head`), the command stops quietly with status 141 (128 + SIGPIPE), as a C tool
+    killed by SIGPIPE does: no message, and `set -o pipefail` still sees that the output was cut short.
+    """
+    reconfigure = getattr(sys.stdout, "reconfigure", None)
+    if reconfigure is not None:
+        reconfigure(line_buffering=True)
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        if stdout_closed():
+            return closed_pipe()
+        raise
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     for module_name in COMMANDS:  # a command may give its default mode (`arena ...` = `arena run ...`)
@@ -38,15 +74,42 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         status = args.func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not as a traceback at exit
     except KeyboardInterrupt:
         print("selfplay: interrupted", file=sys.stderr)
         return 130
     except (ValueError, OSError, sqlite3.Error, RuntimeError) as e:
+        if isinstance(e, BrokenPipeError) and stdout_closed():
+            return closed_pipe()  # the reader of our output left (`| head`): stop quietly
         # Bad input (specs, moves, files, checkpoints): one line, no traceback.
         message = str(e).splitlines()[0] if str(e) else type(e).__name__
         print(f"selfplay {args.command}: error: {message}", file=sys.stderr)
         return 2
     return int(status or 0)
+
+
+def stdout_closed() -> bool:
+    """Whether standard output is a pipe (or socket) whose reader has gone: poll reports an error or hang-up on it.
+
+    Tells a closed `| head` from a broken pipe to a child process (gnubg), which stays an error.
+    """
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & (select.POLLERR | select.POLLHUP) for _, events in poller.poll(0))
+    except (AttributeError, OSError, ValueError):  # no poll (Windows), or stdout is no file (captured)
+        return False
+
+
+def closed_pipe() -> int:
+    """Point standard output at the null device (so the exit's flush of what is left fails no more) and give 141."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
+    return 141
 
 
 if __name__ == "__main__":

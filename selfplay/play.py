@@ -42,9 +42,26 @@ HELP = """commands:
   undo        take back the last full turn of each side
   save FILE   write the game so far to FILE
   (after the game: analyze, to score every move with a strong agent)
-  resign      give up this game (in a match: the match)
+  resign      give up this game (in a match: the match); backgammon: resign [gammon|backgammon],
+              the points it gives stated before you confirm
   quit        leave (also Ctrl-D / Ctrl-C)
   help        this text"""
+
+
+def help_text(game: games.Game) -> str:
+    """HELP for `game`: no cube commands without the doubling cube, no match or backgammon resignations where
+    there are none (tic-tac-toe's help is the commands tic-tac-toe takes)."""
+    lines = []
+    for line in HELP.splitlines():
+        if game.cube is None and "doubling cube" in line:
+            continue
+        if line.lstrip().startswith("resign") and not hasattr(game, "resign_points"):
+            lines.append("  resign      give up this game")
+            continue
+        if lines and lines[-1] == "  resign      give up this game" and line.startswith(" " * 14):
+            continue  # the backgammon details of resign
+        lines.append(line)
+    return "\n".join(lines)
 
 
 class Quit(Exception):
@@ -89,9 +106,14 @@ class PlaySession:
     start: State | None = None
     delay: float = 0.0
     hint_agent: Agent | None = None
+    hint_spec: str | None = None  # the spec the hint agent is made from, at the first hint (unless hint_agent is given)
 
     def __post_init__(self) -> None:
         self.rng = random.Random(self.seed)
+        self.session_points = [0.0, 0.0]  # money play: each seat's net points over the session's games
+        self.games_played = 0
+        self.resigner: int | None = None  # the player who resigned the game just played
+        self.resign_points = 0  # backgammon: the points that resignation gave the opponent
 
     # --- terminal ---------------------------------------------------------------------------
 
@@ -123,6 +145,7 @@ class PlaySession:
         try:
             while True:
                 self.play_one()
+                self.tally_money_game()
                 if all(not s.human for s in self.seats):
                     return 0
                 if self.ask("play again? [y/N] ").lower() not in ("y", "yes"):
@@ -137,9 +160,16 @@ class PlaySession:
         self.state = self.start if self.start is not None else self.game.initial_state()
         self.first_state = self.state
         self.steps: list[int] = []  # every step from first_state, chance outcomes included
+        self.chance_at: list[int] = []  # the index in self.steps of each chance outcome
+        # Every outcome rolled in this game, in order: undo keeps them, so the same chance node comes out the
+        # same after a take-back (as in gnubg) — a seeded game replays and no one can fish for a better roll.
+        self.rolled: list[int] = []
         self.last_turn: tuple[int, ...] = ()
+        self.last_from: State | None = None  # the position last_turn was played from (the board names its hits)
         self.turn_starts: list[int] = []  # len(self.steps) when each human turn began
         self.result_note = ""
+        self.resigner = None
+        self.resign_points = 0
         self.board_fresh = False
         self.game_start = 0  # len(self.steps) where the current game of a match began
         try:
@@ -155,21 +185,56 @@ class PlaySession:
         self.show_board()
         self.say(self._bold(f"game over: {self.result_note or self.describe_result()}"))
         if any(s.human for s in self.seats):
-            while True:
-                name = self.ask("save this game? file name (Enter to skip; 'analyze' to analyse it now): ")
-                if name.lower() in ("analyze", "analyse"):
-                    self.analyze()
-                    continue
-                if name:
-                    self.save(name.removeprefix("save ").strip() if name.startswith("save ") else name)
-                break
+            self.after_game()
         return self.state
+
+    def after_game(self) -> None:
+        """Offer to save (a name is read only when asked for) or analyse the game; Quit on 'quit'."""
+        while True:
+            answer = self.ask("save this game? [y/N, analyze, quit] ")
+            word, _, rest = answer.partition(" ")
+            word = word.lower()
+            if word in ("analyze", "analyse") and not rest:
+                self.analyze()
+            elif word == "quit" and not rest:
+                raise Quit
+            elif word in ("", "n", "no") and not rest:
+                return
+            elif word == "save" and rest.strip():  # the command typed in full: save FILE
+                if self.save(rest.strip()):
+                    return
+            elif word in ("y", "yes") and not rest:
+                name = self.ask("file name (Enter: do not save): ")
+                if not name or self.save(name):
+                    return
+            else:
+                self.say(f"answer y or n (or Enter: no), analyze, or quit; not {answer!r}")
+
+    def tally_money_game(self) -> None:
+        """Money play: add the game's points to the session's and print the running score ('session after 2 games:
+        X (you) +3, O (pubeval) -3'); a resignation costs the resigner the cube's value (a single game)."""
+        rules = self.game.cube
+        if rules is None or rules.kind != "money":
+            return
+        cube = self.state.cube
+        if self.state.is_terminal():
+            won = self.state.returns()
+        elif self.resigner is not None and cube is not None:
+            points = float(self.resign_points or cube.value)  # what the resignation conceded (`resign`)
+            won = tuple(points * (1 if p != self.resigner else -1) for p in (0, 1))
+        else:
+            return  # left mid-game: the game does not count
+        self.games_played += 1
+        for p in (0, 1):
+            self.session_points[p] += won[p]
+        shown = ", ".join(f"{s.name} {self.session_points[p] + 0:+g}" for p, s in enumerate(self.seats))
+        self.say(f"session after {self.games_played} game{'s' if self.games_played != 1 else ''}: {shown}")
 
     def analyze(self) -> None:
         """Analyse the game played (every move scored by the game's default analysis agent) and print the report."""
 
         names = (self.seats[0].name, self.seats[1].name)
-        record = GameRecord(self.game, self.first_state, list(self.steps), {}, "this game", names)
+        record = GameRecord(self.game, self.first_state, list(self.steps), self.resignation_tags(), "this game", names)
         self.say("analysing the game ...")
         try:
             report = format_text(analyse_record(record, progress=False))
@@ -184,9 +249,21 @@ class PlaySession:
         who = "draw" if r[0] == r[1] else f"{self.seats[0 if r[0] > r[1] else 1].name} wins"
         detail = self.state.result_text()
         for plain in sorted({"draw", *(f"{n} wins" for n in self.game.player_names)}, key=len, reverse=True):
-            if detail.startswith(plain):  # keep only what the game adds, e.g. '(White has no move)'
-                detail = detail[len(plain) :].strip(" ()")
-                break
+            if not detail.startswith(plain):
+                continue
+            rest = detail[len(plain) :].strip()  # keep only what the game adds, e.g. '(White has no move)'
+            if not rest.startswith("(") or ")" not in rest:
+                return f"{who} ({rest})" if rest else who
+            close = rest.index(")")
+            inner, tail = rest[1:close], rest[close + 1 :].lstrip(" ;")
+            if not tail:
+                return f"{who} ({inner})"
+            # '(gammon, cube 2, 4 points); X wins the match 3-0' -> '(gammon, cube 2, 4 points) and the match 3-0'
+            return (
+                f"{who} ({inner}) and {tail[len(plain) :].strip()}"
+                if tail.startswith(plain)
+                else f"{who} ({inner}); {tail}"
+            )
         return f"{who} ({detail})" if detail else who
 
     def step(self, action: int) -> None:
@@ -223,11 +300,21 @@ class PlaySession:
                 outcome = match_outcome(self.state, outcomes, text)
                 if outcome is not None:
                     break
+                if no_double_here(self.state, outcomes, text):
+                    self.say(f"{text!r} is a double, and the opening roll cannot be one (equal dice are rolled "
+                             "again): type two different dice, e.g. '5 3'")  # fmt: skip
+                    continue
                 shown = ", ".join(self.state.action_to_string(o) for o in outcomes[:6])
                 self.say(f"cannot read dice {text!r}: type the two dice, e.g. '5 3' (outcomes look like {shown}, ...)")
         else:
-            outcome = sample_outcome(self.state, self.rng)
+            k = len(self.chance_at)
+            if k < len(self.rolled) and self.rolled[k] in outcomes:
+                outcome = self.rolled[k]  # rolled before a take-back: the same dice again
+            else:
+                outcome = sample_outcome(self.state, self.rng)
+                self.rolled[k:] = [outcome]  # a new path from here (or the first time): forget later rolls
         self.say(self._dim(f"roll: {self.state.action_to_string(outcome)}"))
+        self.chance_at.append(len(self.steps))
         self.step(outcome)
 
     def show_board(self) -> None:
@@ -236,7 +323,7 @@ class PlaySession:
         mover = self.state.current_player
         viewer = mover if mover in humans else (humans[0] if humans else 0)
         self.say()
-        self.say(self.state.render(viewer=viewer, color=self.color, last=self.last_turn))
+        self.say(self.state.render(viewer=viewer, color=self.color, last=self.last_turn, before=self.last_from))
         self.board_fresh = True
 
     def agent_turn(self) -> None:
@@ -247,21 +334,29 @@ class PlaySession:
         if self.delay:
             time.sleep(self.delay)
         turn_start = self.state
+        # One decision, one search: the evaluation shown is the one that chose the move.
+        first, info = seat.agent.act_with_info(turn_start)
         if is_cube_decision(turn_start):  # one word, and no board: nothing moved
-            info = seat.agent.evaluate(turn_start)
-            a = seat.agent.act(turn_start)
+            a = first
             self.step(a)
             shown = cube_equities_text(info)
             self.say(self._bold(f"{seat.name}: {turn_start.action_to_string(a)}") + (f"  ({shown})" if shown else ""))
             return
-        evaluation = describe_evaluation(seat.agent, turn_start)
-        actions: list[int] = []
+        evaluation = describe_evaluation(info, turn_start)
+        actions: list[int] = [first]
         begun = len(self.steps)
+        self.step(first)
         while not self.state.is_terminal() and self.state.current_player == player:
             a = seat.agent.act(self.state)
             actions.append(a)
             self.step(a)
         self.last_turn = tuple(actions) if self.game_start <= begun else ()
+        self.last_from = turn_start
+        # Once per turn: the human's next turn (after the roll) or the end of the game draws the board, with this
+        # play marked; only between two agents is it drawn here.
+        if self.state.is_terminal() or any(s.human for s in self.seats):
+            self.say(self._bold(f"{seat.name} plays {turn_start.turn_to_string(actions)}") + evaluation)
+            return
         self.show_board()
         self.say(self._bold(f"{seat.name} plays {turn_start.turn_to_string(actions)}") + evaluation)
 
@@ -279,6 +374,7 @@ class PlaySession:
             for a in options[0].actions:
                 self.step(a)
             self.last_turn = options[0].actions
+            self.last_from = turn_start
             return
         self.turn_starts.append(len(self.steps))
         if not self.board_fresh:
@@ -295,13 +391,12 @@ class PlaySession:
             word, _, rest = line.partition(" ")
             word = word.lower()
             if word == "help":
-                self.say(HELP)
+                self.say(help_text(self.game))
             elif word == "quit":
                 raise Quit
             elif word == "resign":
-                what = " the match" if self.state.cube is not None and self.state.cube.match_length else ""
-                self.result_note = f"{seat.name} resigns{what}; {self.seats[1 - player].name} wins"
-                raise Resign
+                if self.resign(player, rest.strip().lower()):
+                    raise Resign
             elif word == "moves":
                 self.list_moves()
             elif word == "hint":
@@ -318,6 +413,44 @@ class PlaySession:
                 self.try_move(line)
         started = self.turn_starts[-1] if self.turn_starts else len(self.steps)
         self.last_turn = tuple(self.steps[started:]) if self.turn_starts and self.game_start <= started else ()
+        self.last_from = turn_start
+
+    def resign(self, player: int, kind: str) -> bool:
+        """Resign for `player`: in a match, the match; in backgammon money or cubeless play a single game, a gammon
+        or a backgammon (`kind`, default single), its points stated and confirmed first. True if resigned."""
+        seat, other = self.seats[player], self.seats[1 - player]
+        what = ""
+        self.resign_points = 0
+        if self.state.cube is not None and self.state.cube.match_length:
+            what = " the match"
+        elif hasattr(self.game, "resign_points"):  # backgammon: what the resignation concedes, worth points
+            try:
+                points = self.game.resign_points(self.state, kind or "single")
+            except ValueError:
+                self.say(f"cannot resign {kind!r}: type resign (a single game), resign gammon or resign backgammon")
+                return False
+            pts = f"{points} point{'s' if points != 1 else ''}"
+            cube = self.state.cube
+            at = f" with the cube at {cube.value}" if cube is not None and cube.value > 1 else ""
+            conceded = {"single": "a single game", "gammon": "a gammon", "backgammon": "a backgammon"}[kind or "single"]
+            answer = self.ask(f"resign {conceded}{at}: {other.name} wins {pts}. resign? [y/N] ").lower()
+            if answer not in ("y", "yes"):
+                self.say("not resigned; the game goes on")
+                return False
+            what = f" {conceded}"
+            self.resign_points = points
+            self.result_note = f"{seat.name} resigns{what}; {other.name} wins {pts}"
+            self.resigner = player
+            return True
+        self.result_note = f"{seat.name} resigns{what}; {other.name} wins"
+        self.resigner = player
+        return True
+
+    def resignation_tags(self) -> dict[str, str]:
+        """The record tags of the game's result when it ended by resignation (`Game.resignation_tags`), else none."""
+        if self.resigner is None or self.state.is_terminal():
+            return {}
+        return self.game.resignation_tags(self.state, self.resigner, self.result_note)
 
     def try_move(self, text: str) -> None:
         """Parse and apply move text; a one-line reason and no change if it is not legal."""
@@ -362,13 +495,13 @@ class PlaySession:
 
     def hint(self) -> None:
         """The hint agent's suggestion: its ranked complete moves where it ranks them, else its move (nothing is played)."""
-        agent = self.hint_agent or next((s.agent for s in self.seats if s.agent is not None), None)
+        agent = self.hinter()
         if agent is None:
-            self.say("no agent to ask for a hint in a game between two humans")
+            self.say("no agent to ask for a hint in a game between two humans (give one with --hint-agent SPEC)")
             return
-        info = agent.evaluate(self.state)
+        first, info = agent.act_with_info(self.state)  # one search: the move and what it was chosen by
         if is_cube_decision(self.state):
-            self.cube_hint(agent, info)
+            self.cube_hint(agent, info, first)
             return
         if info is not None and info.turns:
             ranked: dict[str, tuple[float, str]] = {}
@@ -379,15 +512,21 @@ class PlaySession:
             for i, (text, (score, depth)) in enumerate(list(ranked.items())[:HINT_MOVES], 1):
                 self.say(f"  {i}. {text:<24} {score:+.3f}{depth}")
             return
-        state, actions = self.state, []
-        evaluation = describe_evaluation(agent, state)
+        state, actions = self.state.apply(first), [first]
         while not state.is_terminal() and state.current_player == self.state.current_player:
             a = agent.act(state)
             actions.append(a)
             state = state.apply(a)
-        self.say(f"hint: {self.state.turn_to_string(actions)}{evaluation}")
+        self.say(f"hint: {self.state.turn_to_string(actions)}{describe_evaluation(info, self.state)}")
 
-    def cube_hint(self, agent: Agent, info: Evaluation | None) -> None:
+    def hinter(self) -> Agent | None:
+        """The agent that gives hints: its own instance (--hint-agent, else the opponent's spec made afresh), so
+        a hint never draws on the opponent's random stream, search tree or planned turn; made at the first hint."""
+        if self.hint_agent is None and self.hint_spec is not None:
+            self.hint_agent = make_agent(self.hint_spec, self.game, seed=None if self.seed is None else self.seed + 2)
+        return self.hint_agent
+
+    def cube_hint(self, agent: Agent, info: Evaluation | None, action: int) -> None:
         """The hint at a cube decision: the agent's cube equities and proper action, else its choice."""
         cube = info.cube if info is not None else None
         if cube:
@@ -400,9 +539,9 @@ class PlaySession:
             decision = info.cube_decision
             if decision:
                 self.say(f"  proper cube action: {decision}")
-            self.say(f"  {agent.spec or agent.name} plays: {self.state.action_to_string(agent.act(self.state))}")
+            self.say(f"  {agent.spec or agent.name} plays: {self.state.action_to_string(action)}")
             return
-        word = self.state.action_to_string(agent.act(self.state))
+        word = self.state.action_to_string(action)
         self.say(f"hint: {word} ({agent.spec or agent.name} gives no cube equities)")
 
     def undo(self) -> bool:
@@ -425,27 +564,37 @@ class PlaySession:
             state = state.apply(a)
         self.state = state
         del self.steps[target:]
+        self.chance_at = [i for i in self.chance_at if i < target]  # self.rolled keeps the dice taken back
         self.turn_starts = [t for t in self.turn_starts if t < target]  # human_turn appends it again
         self.last_turn = ()
         self.board_fresh = False
         self.say("taken back")
         return True
 
-    def save(self, name: str) -> None:
-        """Write the game record atomically; a one-line message if the file cannot be written."""
+    def save(self, name: str) -> bool:
+        """Write the game record atomically, asking before replacing a file; a one-line message if it cannot be
+        written. True when saved."""
         tags = {"Event": "selfplay play", "Date": time.strftime("%Y.%m.%d")}
         for p, seat in enumerate(self.seats):
             tags[self.game.player_names[p].capitalize() if p < 2 else f"player {p}"] = seat.name
+        tags.update(self.resignation_tags())  # a resigned game's result
         path = Path(name)
         if path.is_dir():
             self.say(f"could not save to {name}: it is a folder; give a file name such as {path / 'game.txt'}")
-            return
+            return False
+        if path.exists():
+            while (answer := self.ask(f"{name} exists; replace it? [y/N] ").lower()) not in ("", "y", "yes", "n", "no"):
+                self.say(f"answer y or n (Enter: no), not {answer!r}")
+            if answer not in ("y", "yes"):
+                self.say(f"not saved: {name} is kept as it was")
+                return False
         try:
             atomic_write(path, self.game.record_text(self.steps, start=self.first_state, tags=tags))
         except OSError as e:
             self.say(f"could not save to {name}: {e.strerror or e}")
-            return
+            return False
         self.say(f"saved to {name}")
+        return True
 
 
 def match_outcome(state: State, outcomes: Sequence[int], text: str) -> int | None:
@@ -473,12 +622,20 @@ def match_outcome(state: State, outcomes: Sequence[int], text: str) -> int | Non
     return any_order[0] if len(any_order) == 1 else None
 
 
+def no_double_here(state: State, outcomes: Sequence[int], text: str) -> bool:
+    """Whether `text` names a double (two equal dice) where no outcome is one: backgammon's opening roll."""
+    digits = [ch for ch in text if ch.isdigit()]
+    if len(digits) != 2 or digits[0] != digits[1] or digits[0] not in "123456":
+        return False
+    names = (state.action_to_string(o) for o in outcomes)
+    return not any(len(d := [ch for ch in name if ch.isdigit()]) == 2 and d[0] == d[1] for name in names)
+
+
 HINT_MOVES = 8  # complete moves a hint lists, as gnubg's hint shows a handful
 
 
-def describe_evaluation(agent: Agent, state: State) -> str:
-    """'  (value +0.42; top: a3 0.61, ...)' from agent.evaluate(state), or '' if it says nothing."""
-    info = agent.evaluate(state)
+def describe_evaluation(info: Evaluation | None, state: State) -> str:
+    """'  (value +0.42; top: a3 0.61, ...)' from an agent's evaluation of `state`, or '' if it says nothing."""
     if info is None:
         return ""
     parts = []
@@ -486,11 +643,28 @@ def describe_evaluation(agent: Agent, state: State) -> str:
         parts.append(f"win probability {100 * info.win_probability:.0f}%")
     if info.value is not None:
         parts.append(f"value {info.value + 0.0:+.3f}")
-    if info.top:
-        unit = f" {info.unit}" if info.unit in ("visits", "prior") else ""  # values need no unit
-        shown = [f"{state.action_to_string(a)} {score + 0:.3g}{unit}" for a, score in info.top[:3]]
-        parts.append("top: " + ", ".join(shown))
+    if info.turns:  # whole plays (backgammon: every checker move of the play), one number format
+        ranked: dict[str, float] = {}
+        for actions, score in info.turns:
+            ranked.setdefault(state.turn_to_string(actions), score)
+        parts.append("top: " + ", ".join(f"{text} {score + 0:+.3f}" for text, score in list(ranked.items())[:3]))
+    elif info.top:
+        parts.append(
+            "top: "
+            + ", ".join(f"{state.action_to_string(a)} {score_text(score, info.unit)}" for a, score in info.top[:3])
+        )
     return f"  ({'; '.join(parts)})" if parts else ""
+
+
+def score_text(score: float, unit: str) -> str:
+    """A ranked move's score in one format per unit: '79 visits', '0.42 prior', '+0.310' (values, equities)."""
+    if unit == "visits":
+        return f"{round(score)} visits"
+    if unit == "prior":
+        return f"{score + 0:.2f} prior"
+    if unit == "win probability":
+        return f"{100 * score:.0f}%"
+    return f"{score + 0:+.3f}"
 
 
 def cube_equities_text(info: Evaluation | None) -> str:
@@ -531,8 +705,13 @@ def build_session(
     color: bool,
     stdin: IO[str],
     stdout: IO[str],
+    hint_agent: str | None = None,
 ) -> PlaySession:
-    """A session from the command line's choices (bad choices raise ValueError)."""
+    """A session from the command line's choices (bad choices raise ValueError).
+
+    Hints come from their own agent, never the opponent's instance: `hint_agent`'s spec (made now, so a bad
+    spec is refused before play), else the opponent's spec made afresh at the first hint.
+    """
     game = game_spec.make()
     start = game.parse_position(start_text) if start_text else None
     if watch:
@@ -547,11 +726,15 @@ def build_session(
         raise ValueError(f"--you must be first, second or random, got {you!r}")
     human_player = {"first": 0, "second": 1}.get(you, random.Random(seed).randrange(2))
     names = game.player_names
+    hinter = None if hint_agent is None else make_agent(hint_agent, game, seed=None if seed is None else seed + 2)
     if opponent == "human":
         seats = [Seat(f"{names[0]} (human)"), Seat(f"{names[1]} (human)")]
-        return PlaySession(game, seats, stdin, stdout, seed, color, manual_dice, start, delay)
+        return PlaySession(game, seats, stdin, stdout, seed, color, manual_dice, start, delay, hinter)
     agent = make_opponent(game, opponent, seed)
     spec = agent.spec or opponent or "agent"
     seats = [Seat(f"{names[0]} (you)"), Seat(f"{names[1]} (you)")]
     seats[1 - human_player] = Seat(f"{names[1 - human_player]} ({spec})", agent)
-    return PlaySession(game, seats, stdin, stdout, seed, color, manual_dice, start, delay)
+    session = PlaySession(game, seats, stdin, stdout, seed, color, manual_dice, start, delay)
+    session.hint_agent = hinter
+    session.hint_spec = hint_agent or agent.spec or None
+    return session

@@ -22,6 +22,8 @@ from dataclasses import MISSING, asdict, fields
 from pathlib import Path
 from typing import Any
 
+from games.agent import Number
+
 PRECEDENCE = "defaults < saved config (--resume) < --config FILE < --field flags < --set KEY=VALUE"
 
 
@@ -124,6 +126,19 @@ def parse_bool(text: str) -> bool:
     return text.lower() in ("1", "true", "yes")
 
 
+def widths(text: str) -> list[int]:
+    """The argparse type of --hidden: comma-separated positive layer widths ("128,128" -> [128, 128])."""
+    try:
+        values = [int(x) for x in text.split(",")]
+    except ValueError:
+        values = []
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(
+            f"expected layer widths, positive integers such as 128 or 128,128, got {text!r}"
+        )
+    return values
+
+
 def add_flags(
     parser: argparse.ArgumentParser,
     cls: type,
@@ -142,7 +157,13 @@ def add_flags(
         default = f.default_factory() if f.default_factory is not MISSING else f.default  # type: ignore[misc]
         if f.name in skip or f.name in also or not (f.name in types or isinstance(default, bool | int | float | str)):
             continue
-        convert = types.get(f.name) or (parse_bool if isinstance(default, bool) else type(default))
+        convert = types.get(f.name) or (
+            parse_bool
+            if isinstance(default, bool)
+            else Number(float).flag()
+            if isinstance(default, float)
+            else type(default)
+        )
         parser.add_argument(
             "--" + f.name.replace("_", "-"),
             type=convert,

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -43,6 +44,37 @@ def atomic_target(path: str | Path) -> Iterator[Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def check_writable(path: str | Path, flag: str, folder: bool = False, make_parents: bool = False) -> None:
+    """ValueError (one line, naming `flag`) unless the command will be able to write `path`, checked before any work.
+
+    A file: not a folder, its folder there (or, `make_parents`, makeable), a file already there writable.
+    `folder`: a folder there or makeable. Makeable: its nearest existing ancestor is a folder that takes
+    new files. Whether a folder takes files is tried (a temporary file made and removed at once), so
+    permissions, read-only mounts and full quotas all count, whoever runs it.
+    """
+    path = Path(path)
+    if folder:
+        if path.exists() and not path.is_dir():
+            raise ValueError(f"{flag} {path} is a file, not a folder")
+    elif path.is_dir():
+        raise ValueError(f"{flag} {path} is a folder; give a file name")
+    probe = path if folder else path.parent
+    if not (folder or make_parents) and not probe.is_dir():
+        raise ValueError(f"{flag} {path}: the folder {probe} does not exist")
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ValueError(f"{flag} {path}: {probe} is a file, not a folder")
+    if not folder and path.is_file() and not os.access(path, os.W_OK):
+        raise ValueError(f"{flag} {path}: the file is read-only")
+    try:
+        fd, name = tempfile.mkstemp(prefix=".selfplay-write-test.", dir=probe)
+    except OSError as e:
+        raise ValueError(f"{flag} {path}: cannot write in {probe} ({e.strerror or e})") from None
+    os.close(fd)
+    os.unlink(name)
 
 
 def atomic_write(path: str | Path, data: bytes | str) -> None:
@@ -128,6 +160,21 @@ class CpuClock:
         return round(self.last, 3)
 
 
+def check_more_to_do(path: str | Path, done: int, total: int, flag: str, unit: str, other_work: str = "") -> None:
+    """ValueError (one line) when a resumed run is already at (or past) its total: there would be nothing to train.
+
+    `--games` (`--iterations`) is the total a resumed run trains to, not how many more, so asking a run at 900
+    games for `--games 300` would silently do nothing. With `other_work` (e.g. "exporting"), the resume still
+    has something to do: the same line goes to stderr as a note instead.
+    """
+    if done >= total:
+        line = (f"nothing to train: the run in {path} is at {done} {unit} and {flag} {total} is the total to "
+                f"train to (not how many more): give {flag} above {done} to go on")  # fmt: skip
+        if not other_work:
+            raise ValueError(line)
+        print(f"note: {line}; {other_work} only", file=sys.stderr)
+
+
 class RunFolder:
     """A learner's run folder: config.toml, metrics.jsonl, checkpoints/iter-N.pt, latest.pt, best.pt.
 
@@ -177,16 +224,23 @@ class RunFolder:
         """Whether a run was started here (its resume point or its metrics exist)."""
         return self.marker.exists() or self.metrics.exists()
 
-    def check(self, resume: bool) -> None:
-        """ValueError (one line) when a new run would overwrite one, or a resume has nothing to resume."""
+    def check(self, resume: bool, resumable: bool = True) -> None:
+        """ValueError (one line) when a new run would overwrite one, or a resume has nothing to resume.
+
+        `resumable=False`: the learner has no --resume, so the refusal does not offer it.
+        """
         if resume and not self.marker.is_file():
             raise ValueError(f"cannot resume: {self.path} has no {self.marker.name} (start it without --resume)")
         if not resume and self.holds_run():
+            if not resumable:
+                raise ValueError(f"{self.path} already holds a run, and this learner cannot resume one: "
+                                 "choose another --out (or delete that folder)")  # fmt: skip
             raise ValueError(f"{self.path} already holds a run: pass --resume to continue it, or choose another --out")
+        check_writable(self.path, "--out", folder=True)
 
-    def open(self, resume: bool) -> RunFolder:
+    def open(self, resume: bool, resumable: bool = True) -> RunFolder:
         """Check (see `check`), then create the folder."""
-        self.check(resume)
+        self.check(resume, resumable)
         self.path.mkdir(parents=True, exist_ok=True)
         self._cpu_at_open = process_cpu_seconds()
         return self

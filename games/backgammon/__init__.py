@@ -70,6 +70,15 @@ def make_backgammon(
     return CubeBackgammon(scoring=scoring, cube=cube, match=match, jacoby=jacoby, beavers=beavers, features=features)
 
 
+# What the options left out mean (games.spec.options_text prints these as their defaults).
+make_backgammon.option_defaults = {  # type: ignore[attr-defined]
+    "cube": "none: cubeless",
+    "match": "none: no match",
+    "jacoby": f"{'true' if DEFAULT_JACOBY else 'false'} with cube=money",
+    "beavers": f"{'true' if DEFAULT_BEAVERS else 'false'} with cube=money",
+}
+
+
 __all__ = [
     "AWAY_SCALE",
     "BAR",

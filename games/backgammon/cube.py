@@ -205,7 +205,9 @@ class CubeBackgammon(Backgammon):
         not written: a play line right after a player's ROLL/DOUBLE decision says they rolled.
         """
         state = start if start is not None else self.initial_state()
-        lines = [self.record_header()] + [f"; {k}: {v}" for k, v in (tags or {}).items()]
+        tags = dict(tags or {})
+        resigned = tags.pop("Result", None)  # a game that ended by resignation (`resignation_tags`): its last line
+        lines = [self.record_header()] + [f"; {k}: {v}" for k, v in tags.items()]
         lines.append(f"; start: {_record_start_text(state)}")
         n = 0
         for game_start, steps in split_games(state, actions):
@@ -230,6 +232,8 @@ class CubeBackgammon(Backgammon):
                 roll = ""
             if node.game_result is not None and (node.is_terminal() or node.game_number != game_start.game_number):
                 lines.append(f"; result: {node.result_text() or _game_result_text(node.game_result, self.jacoby)}")
+            elif resigned:
+                lines.append(f"; result: {resigned}")  # the unfinished (last) game was resigned
         return "\n".join(lines) + "\n"
 
     def parse_records(self, text: str) -> list[tuple[State, list[int], dict[str, str]]]:
@@ -260,11 +264,14 @@ class CubeBackgammon(Backgammon):
                     start = state = self._read_record_start(value, where)
                 elif key.startswith("game ") and state is not None:
                     self._check_game_line(state, key, value, where)
+                elif key == "result" and state is not None and not _game_over(state):
+                    tags["Result"] = value  # a game that ended by resignation: the result line is its only result
                 elif sep and key and start is None:
                     tags[key] = value
                 continue
             if state is None:
                 raise NotationError(f"{where}: the record has no '; start: POSITION-ID' line before its moves")
+            tags.pop("Result", None)  # a result line before more moves is no result of the record's end
             cube = _CUBE_LINE.match(line)
             if cube is not None:
                 state = self._replay_cube_line(state, cube, actions, where)
@@ -831,11 +838,13 @@ class CubeState(BackgammonState):
                 text += ", Crawford game"
         return text
 
-    def render(self, viewer: int | None = None, color: bool = False, last: Sequence[int] = ()) -> str:
+    def render(
+        self, viewer: int | None = None, color: bool = False, last: Sequence[int] = (), before: State | None = None
+    ) -> str:
         """The board (see `BackgammonState.render`), the cube and the match score, and the cube decision."""
         if (last and last[0] in CUBE_WORDS) or self._turn < 0:
             last = ()  # a cube action is in the status line; a new game's board has no last play
-        lines = super().render(viewer, color, last).split("\n")
+        lines = super().render(viewer, color, last, before).split("\n")
         status = lines.pop()
         t, p = self._turn, self._player
         if self.cube_decision == "double":
@@ -873,6 +882,11 @@ def _record_start_text(state: CubeState) -> str:
 
 
 _CUBE_LINE = re.compile(r"^(\d+)\.\s+([XO]):\s+(double|take|drop|beaver)\s+([A-Za-z0-9+/]{14}:[A-Za-z0-9+/]{12})$")
+
+
+def _game_over(state: CubeState) -> bool:
+    """Whether the replay is at a game's end: the end of the match, or the opening of the game after one."""
+    return state.is_terminal() or (state.game_result is not None and state.is_chance() and state.turn < 0)
 
 
 def _game_result_text(result: GameResult, jacoby: bool) -> str:

@@ -424,6 +424,14 @@ def mwc_to_equity(mwc: float, score: MatchScore, cube: int, met: MatchEquityTabl
     return 2.0 * (mwc - lose) / (win - lose) - 1.0 if not math.isclose(win, lose) else 0.0
 
 
+def equity_to_mwc(equity: float, score: MatchScore, cube: int, met: MatchEquityTable | None = None) -> float:
+    """The inverse of `mwc_to_equity`: a normalised equity (per cube value) as the match-winning chance, linearly
+    between the chances after losing the cube's points (−1) and after winning them (+1)."""
+    met = met or MatchEquityTable.load()
+    win, lose = _outcome_mwc(met, score, cube), _outcome_mwc(met, score, -cube)
+    return lose + (equity + 1.0) / 2.0 * (win - lose)
+
+
 # -- positions and decisions (duck-typed on the engine's state facts; no engine import) -----------
 
 

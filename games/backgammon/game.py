@@ -37,6 +37,8 @@ from games.backgammon.state import (
 )
 from games.base import CHANCE, TERMINAL, Afterstates, Game, NotationError, Rolled, State, apply_all, split_turns
 
+RESIGN_KINDS = ("single", "gammon", "backgammon")  # what a resignation concedes, worth 1, 2 and 3 points a cube
+
 
 class Backgammon(Game):
     """Backgammon, cubeless, with gammons and backgammons (or win/loss only)."""
@@ -156,7 +158,9 @@ class Backgammon(Game):
     ) -> str:
         """A plain-text record: one line per play with the roll and the Position ID before it."""
         state = start if start is not None else self.initial_state()
-        lines = ["; selfplay backgammon record (cubeless)"] + [f"; {k}: {v}" for k, v in (tags or {}).items()]
+        tags = dict(tags or {})
+        resigned = tags.pop("Result", None)  # a game that ended by resignation (`resignation_tags`): its last line
+        lines = ["; selfplay backgammon record (cubeless)"] + [f"; {k}: {v}" for k, v in tags.items()]
         lines.append(f"; start: {start_text(state)}")
         roll = ""
         n = 0
@@ -170,7 +174,24 @@ class Backgammon(Game):
         final = apply_all(state, actions)
         if final.is_terminal():
             lines.append(f"; result: {final.result_text()}")
+        elif resigned:
+            lines.append(f"; result: {resigned}")
         return "\n".join(lines) + "\n"
+
+    def resign_points(self, state: State, kind: str) -> int:
+        """The points a resignation of `kind` ('single', 'gammon' or 'backgammon') gives the opponent at `state`:
+        1, 2 or 3 (1 with win/loss scoring), times the cube's value; a gammon or backgammon counts single under
+        the Jacoby rule while the cube is centred."""
+        if kind not in RESIGN_KINDS:
+            raise ValueError(f"resign single, gammon or backgammon, not {kind!r}")
+        points = 1 if self.scoring == "winloss" else RESIGN_KINDS.index(kind) + 1
+        cube = state.cube
+        if cube is not None:
+            rules = self.cube
+            if rules is not None and rules.jacoby and cube.value == 1 and cube.owner is None:
+                points = 1
+            points *= cube.value
+        return points
 
     def parse_records(self, text: str) -> list[tuple[State, list[int], dict[str, str]]]:
         """The game of a `record_text` record: (start, actions, tags); one-line NotationError/IllegalActionError.
@@ -197,6 +218,8 @@ class Backgammon(Game):
                 key, value = key.strip(), value.strip()
                 if sep and key == "start" and start_text == "":
                     start_text = value or "?"
+                elif sep and key == "result" and start_text and not (state is not None and state.is_terminal()):
+                    tags["Result"] = value  # a game that ended by resignation: the result line is its only result
                 elif sep and key and not start_text:
                     tags[key] = value
                 continue
@@ -213,6 +236,7 @@ class Backgammon(Game):
                 )
             if state.is_terminal():
                 raise NotationError(f"line {lineno}: a play after the end of the game ({state.result_text()})")
+            tags.pop("Result", None)  # a result line before more plays is no result
             state, turn = read_play_line(state, m, actions, f"line {lineno}")
             mover = state.current_player
             if unfinished:

@@ -42,6 +42,11 @@ class MatGame:
     start: State
     actions: Sequence[int]
     left: int  # our player (0/1) written in gnubg's first (left) column
+    resigned: tuple[int, int] | None = None  # (winner, points) of a game that ended by resignation: 'Wins N points'
+
+    def end(self) -> tuple[int, int] | None:
+        """(winner, points) of the game: played out, dropped or resigned; None for an unfinished game."""
+        return _game_end(self.start, self.actions) or self.resigned
 
 
 def mat_name(name: str) -> str:
@@ -102,7 +107,7 @@ def game_lines(game: MatGame, names: tuple[str, str], score: tuple[int, int], nu
         else:
             line = f"{i // 2 + 1:3d}) {text:<{LEFT_WIDTH}} "
         i += 1
-    end = _game_end(game.start, game.actions)
+    end = game.end()
     points = 0
     if end is not None:
         winner, points = end
@@ -157,7 +162,7 @@ def mat_text(
     for number, g in enumerate(games_, 1):
         lines, points = game_lines(g, shown, (score[0], score[1]), number)
         out += lines
-        end = _game_end(g.start, g.actions)
+        end = g.end()
         if end is not None:
             score[0 if end[0] == g.left else 1] += points
     return "\n".join(out) + "\n"
@@ -206,11 +211,15 @@ def _apply_play(state: State, moves: str, where: str) -> tuple[State, list[int]]
     return state, actions
 
 
-def read_mat(text: str, game: Game) -> tuple[tuple[str, str], list[tuple[State, list[int]]]]:
+def read_mat(
+    text: str, game: Game, resigned: list[tuple[int, int, int]] | None = None
+) -> tuple[tuple[str, str], list[tuple[State, list[int]]]]:
     """(the two players' names, [(start, steps)] per game) of a .mat file, replayed on `game` (left = player 0).
 
     Rolls and plays, doubles, takes, drops and beavers become actions; 'Wins' lines are checked by the
-    rules, not read. A ValueError names the game and line of anything the rules do not allow.
+    rules, not read. A ValueError names the game and line of anything the rules do not allow. With a
+    `resigned` list, a money game that ends by resignation is read too and noted there as (game index,
+    winner, points); a match's resignation is refused (the engine cannot start the next game at its score).
     """
 
     lines = text.splitlines()
@@ -234,7 +243,8 @@ def read_mat(text: str, game: Game) -> tuple[tuple[str, str], list[tuple[State, 
         if re.match(r"^\s*Game\s+\d+", line):
             if number:
                 games_.append((start, steps))
-                if not (state.is_terminal() if length == 0 else (state.is_chance() and state.turn < 0)):
+                done = resigned is not None and any(k == number - 1 for k, _, _ in resigned)
+                if not (done or (state.is_terminal() if length == 0 else (state.is_chance() and state.turn < 0))):
                     raise ValueError(f"game {number} does not end where game {number + 1} begins")
                 if length == 0:  # money: every game of the session starts afresh
                     state = game.initial_state()
@@ -252,6 +262,10 @@ def read_mat(text: str, game: Game) -> tuple[tuple[str, str], list[tuple[State, 
         for player, item in enumerate(split_columns(line)):
             where = f"game {number}, line {i}"
             if item.lower().startswith("win"):
+                if length == 0 and not state.is_terminal() and resigned is not None:
+                    m = re.match(r"^wins?\s+(\d+)\s+points?", item.lower())
+                    resigned.append((number - 1, player, int(m.group(1)) if m else 0))  # the next game starts afresh
+                    continue
                 if not (state.is_terminal() or game_number(state) != game_number(start)):
                     raise ValueError(f"{where}: game {number} ends by resignation ({item!r}), which selfplay's "
                                      "engine has no action for; the games before it read")  # fmt: skip

@@ -1009,7 +1009,9 @@ class BackgammonState(State):
     def __str__(self) -> str:
         return self.render()
 
-    def render(self, viewer: int | None = None, color: bool = False, last: Sequence[int] = ()) -> str:
+    def render(
+        self, viewer: int | None = None, color: bool = False, last: Sequence[int] = (), before: State | None = None
+    ) -> str:
         """The board with `viewer`'s side at the bottom (default: the player to move or roll), gnubg style."""
         view = self._view() if viewer not in (0, 1) else viewer
         me, op = self.boards[view], self.boards[1 - view]
@@ -1032,14 +1034,22 @@ class BackgammonState(State):
             labels = ["".join(f"{p:->2}-" for p in points[:6]), "".join(f"{p:->2}-" for p in points[6:])]
             return f"+{labels[0]}-----{labels[1]}+"
 
+        def bar(n: int, letter: str, row: int) -> str:
+            """The BAR column's cell: checkers on the bar stacked from the middle out (a count past five)."""
+            k = 4 - row  # 0 next to the BAR label
+            if n > k:
+                return f"{n:>2} " if k == 4 and n > 5 else f" {letter} "
+            return "   "
+
+        # The viewer's checkers on the bar above the middle (they enter in the top half), the opponent's below.
         lines = [f" {border(top)}   {theirs}: player {1 - view}"]
         for row in range(5):
             cells = [cell(p, row) for p in top]
-            lines.append(f" |{''.join(cells[:6])}|   |{''.join(cells[6:])}|")
+            lines.append(f" |{''.join(cells[:6])}|{bar(me[25], mine, row)}|{''.join(cells[6:])}|")
         lines.append(f" |{' ' * 18}|BAR|{' ' * 18}|")
         for row in range(4, -1, -1):
             cells = [cell(p, row) for p in bottom]
-            lines.append(f" |{''.join(cells[:6])}|   |{''.join(cells[6:])}|")
+            lines.append(f" |{''.join(cells[:6])}|{bar(op[25], theirs, row)}|{''.join(cells[6:])}|")
         lines.append(f" {border(bottom)}   {mine}: player {view}")
         pips = [sum(p * board[p] for p in range(1, 26)) for board in (me, op)]
         lines.append(
@@ -1047,7 +1057,7 @@ class BackgammonState(State):
             f"   pips {mine} {pips[0]} {theirs} {pips[1]}"
         )
         if last:
-            lines.append(self._last_play_line(last, color))
+            lines.append(self._last_play_line(last, color, before))
         if self._player == TERMINAL:
             status = self.result_text()
         elif self._player == CHANCE:
@@ -1059,13 +1069,20 @@ class BackgammonState(State):
         lines.append(f" {status}   Position ID {self.position_id()}")
         return "\n".join(lines)
 
-    def _last_play_line(self, last: Sequence[int], color: bool) -> str:
-        """' last: O 8/4 6/4' for the play just made (by the player who is not to move or roll next)."""
+    def _last_play_line(self, last: Sequence[int], color: bool, before: State | None = None) -> str:
+        """' last: O 13/7* 8/7' for the play just made (by the player who is not to move or roll next); its hits
+        are marked when the position it was played from (`before`) is given."""
         nxt = self._player if self._player in (0, 1) else self._turn
         who = nxt if self._player == TERMINAL else 1 - nxt
-        if list(last) == [PASS]:
+        text = ""
+        if before is not None and list(last) != [PASS] and before.current_player in (0, 1):
+            try:
+                who, text = before.current_player, before.turn_to_string(last)
+            except (ValueError, IndexError):
+                text = ""  # not a play from `before`: written without the hits, as below
+        if not text and list(last) == [PASS]:
             text = "no play"
-        else:
+        elif not text:
             pairs = []
             for a in last:
                 src, die = action_source_die(a)

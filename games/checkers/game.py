@@ -455,6 +455,10 @@ class Checkers(Game):
             all_tags["FEN"] = first.to_fen()
         return all_tags, moves, result
 
+    def resignation_tags(self, state: State, resigner: int, note: str) -> dict[str, str]:
+        """PDN's result of a resigned game ('1-0': Black, the first player, won) and a Termination tag saying so."""
+        return {"Result": "0-1" if resigner == 0 else "1-0", "Termination": note}
+
     def record_text(
         self, actions: Sequence[int], start: State | None = None, tags: dict[str, str] | None = None
     ) -> str:
@@ -952,7 +956,9 @@ class CheckersState(State):
                 return set()
         return squares
 
-    def render(self, viewer: int | None = None, color: bool = False, last: Sequence[int] = ()) -> str:
+    def render(
+        self, viewer: int | None = None, color: bool = False, last: Sequence[int] = (), before: State | None = None
+    ) -> str:
         """The board with `viewer`'s side at the bottom (White's by default), the last turn's squares
         in brackets (reverse video with colour); Black's pieces red, White's bright with colour."""
         marked = self._last_squares(last)

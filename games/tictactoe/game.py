@@ -177,7 +177,9 @@ class TicTacToeState(State):
     def __str__(self) -> str:
         return self.render()
 
-    def render(self, viewer: int | None = None, color: bool = False, last: Sequence[int] = ()) -> str:
+    def render(
+        self, viewer: int | None = None, color: bool = False, last: Sequence[int] = (), before: State | None = None
+    ) -> str:
         """The board; the cells of `last` in brackets (or bold with colour); X red, O blue with colour."""
         sep = "   +---+---+---+"
         lines = [sep]

@@ -27,11 +27,13 @@ from typing import Any
 import games
 from games import Game, State
 from games.agent import Agent, Evaluation, is_cube_decision
-from games.base import apply_all, split_turns
+from games.backgammon.equity import MatchEquityTable, equity_to_mwc, match_score_of
+from games.base import GameResult, apply_all, split_turns
 
 MARKS = ("doubtful", "bad", "very bad")
 EQUITY_THRESHOLDS = (0.04, 0.08, 0.16)  # gnubg's defaults (set analysis threshold ...), equity per game
 WIN_PROBABILITY_THRESHOLDS = (0.02, 0.04, 0.08)  # the same, in win-probability points (equity ≈ 2p − 1)
+MWC_THRESHOLDS = WIN_PROBABILITY_THRESHOLDS  # a match: in match-winning chance (normalised equity ≈ 2 mwc − 1)
 VALUE_UNITS = ("value", "equity")  # Evaluation units whose scores are values in payoff units
 
 
@@ -40,23 +42,54 @@ class AnalysisError(ValueError):
 
 
 def uses_equity(game: Game) -> bool:
-    """Whether losses are equities (dice or payoffs beyond ±1: backgammon) rather than win probabilities."""
+    """Whether the game has dice or payoffs beyond ±1 (backgammon): luck, rolls and error rates are reported."""
     return game.has_chance or game.max_payoff > 1
 
 
+def is_match(game: Game) -> bool:
+    """Whether the game is a match (`game.cube.match_length`): values are match-winning chances."""
+    return game.cube is not None and game.cube.match_length > 0
+
+
 def unit_name(game: Game) -> str:
-    """The unit of losses and of the value curve: 'equity' or 'win probability'."""
+    """The unit of losses and of the value curve: 'match-winning chance', 'equity' or 'win probability'."""
+    if is_match(game):
+        return "match-winning chance"
     return "equity" if uses_equity(game) else "win probability"
 
 
 def thresholds(game: Game) -> tuple[float, float, float]:
     """(doubtful, bad, very bad): the smallest loss of each class, in the game's unit."""
+    if is_match(game):
+        return MWC_THRESHOLDS
     return EQUITY_THRESHOLDS if uses_equity(game) else WIN_PROBABILITY_THRESHOLDS
 
 
 def in_unit(game: Game, value: float) -> float:
-    """A value (payoff units, any view) in the game's unit: equity as is, else the win probability (v + 1) / 2."""
+    """A value (payoff units, any view; a match: 2 mwc − 1) in the game's unit: equity as is, else (v + 1) / 2."""
+    if is_match(game):
+        return (value + 1.0) / 2.0
     return value if uses_equity(game) else (value / game.max_payoff + 1.0) / 2.0
+
+
+def terminal_value(state: State, player: int) -> float:
+    """A terminal afterstate's value for `player`: its payoff, or in a cube game the points per cube value (±1, 2, 3)."""
+    cube = state.cube
+    result = cube.game_result if cube is not None else None
+    if result is not None:
+        points = result.points / max(1, result.cube_value)
+        return points if result.winner == player else -points
+    return float(state.returns()[player])
+
+
+def match_values(state: State, values: Sequence[float]) -> list[float]:
+    """Cubeless equities per cube value (the mover's, at a match state) as 2 mwc − 1, gnubg's linear mapping:
+    winning the cube's points is the match-winning chance after a win of them, losing them after a loss."""
+    view = state.cube
+    assert view is not None
+    met = MatchEquityTable.load()
+    score = match_score_of(view, state.current_player)
+    return [v if math.isinf(v) else 2.0 * equity_to_mwc(v, score, view.value, met) - 1.0 for v in values]
 
 
 def mark_of(loss: float, limits: tuple[float, float, float]) -> str:
@@ -110,7 +143,7 @@ def score_turns(
         if k in scored:
             values.append(scored[k])
         elif after.is_terminal():
-            values.append(float(after.returns()[mover]))
+            values.append(terminal_value(after, mover))
         elif lazy and k not in needed:  # type: ignore[operator]
             values.append(-math.inf)  # pruned by the agent's search and not played: worse than its best
         elif after.is_chance() and (e := agent.evaluate(after)) is not None and e.value is not None:
@@ -145,7 +178,7 @@ def roll_luck(agent: Agent, chance: State, outcome: int) -> tuple[int, float]:
     evs = iter(agent.evaluate_many(open_))  # one engine call where the agent batches (gnubg)
     for (o, p), s in zip(outcomes, states, strict=True):
         if s.is_terminal():
-            v = float(s.returns()[roller])
+            v = terminal_value(s, roller)
         else:
             v = max(score_turns(agent, s, games.turns(s, distinct=True), next(evs), needed=set()))
             if s.current_player != roller:
@@ -172,6 +205,8 @@ class MoveAnalysis:
     candidates: int  # distinct turns there were to choose from (1: forced)
     dice: str = ""  # backgammon: the roll played ('31')
     luck: float | None = None  # backgammon: the luck of the roll before this move, for the mover
+    game_number: int = 0  # a match: which game of it the move is in, from 0
+    cube: int = 1  # the cube's value at the move (equities are per cube value: normalised)
 
     @property
     def forced(self) -> bool:
@@ -194,6 +229,7 @@ class Analysis:
     result: str = ""
     source: str = ""
     notes: list[str] = field(default_factory=list)  # e.g. cube decisions skipped (the agent gave no cube equities)
+    game_results: dict[int, str] = field(default_factory=dict)  # a match: each game that ended within it (from 0)
 
     def summary(self) -> dict[str, Any]:
         """Per player: moves, unforced, errors by class, total and average loss (per unforced move), luck."""
@@ -211,8 +247,11 @@ class Analysis:
                 "total_loss": total,
                 "average_loss": total / len(unforced) if unforced else 0.0,
             }
-            if self.unit == "equity":
-                row["error_rate_mp"] = 1000.0 * row["average_loss"]
+            if self.unit == "match-winning chance":
+                row["error_rate_mwc"] = 100.0 * row["average_loss"]  # percent of match-winning chance a move
+            elif self.unit == "equity":
+                row["error_rate_mp"] = 1000.0 * row["average_loss"]  # normalised: equities are per cube value
+            if self.game.has_chance:  # luck in cubeless equity per cube value (a match's too)
                 lucks = [m.luck for m in mine if m.luck is not None]
                 row["luck"] = sum(lucks) if lucks else None
                 row["luck_rate_mp"] = 1000.0 * sum(lucks) / len(lucks) if lucks else None
@@ -233,8 +272,10 @@ class Analysis:
         for m in self.moves:
             row = asdict(m)
             row["forced"] = m.forced
-            if self.unit != "equity":
+            if not self.game.has_chance:
                 del row["dice"], row["luck"]
+            if self.game.cube is None:
+                del row["game_number"], row["cube"]
             moves.append(row)
         return {"moves": moves, "summary": self.summary()}
 
@@ -266,7 +307,8 @@ def analyse(
         names=names or tuple(game.player_names),  # type: ignore[arg-type]
         luck_agent=(luck_agent.name if luck_agent is not None else None),
     )
-    scale = 0.5 / game.max_payoff if out.unit == "win probability" else 1.0  # a value difference in the unit
+    # a value difference in the unit: win probability and match-winning chance are (v + 1) / 2
+    scale = {"win probability": 0.5 / game.max_payoff, "match-winning chance": 0.5}.get(out.unit, 1.0)
     pending_luck: float | None = None
     pending_roller = -1
     skipped_cube = 0
@@ -275,6 +317,9 @@ def analyse(
     first = True
     for turn_start, turn in split_turns(start, actions):
         final = apply_all(turn_start, turn)
+        ended = final.cube.game_result if final.cube is not None and not final.is_terminal() else None
+        if ended is not None and _game_of(final) != _game_of(turn_start):  # a game of a match ended
+            out.game_results[_game_of(turn_start)] = game_result_text(game, ended)
         if turn_start.is_chance():
             if luck_agent is not None and not final.is_chance() and not final.is_terminal() and len(turn) == 1:
                 pending_roller, pending_luck = roll_luck(luck_agent, turn_start, turn[0])
@@ -289,6 +334,8 @@ def analyse(
             values = cube_values
         else:
             values = score_turns(agent, turn_start, candidates, needed={final.key()})
+            if is_match(game):  # cubeless equities per cube value -> the match's scale, 2 mwc - 1
+                values = match_values(turn_start, values)
         if first:  # the curve starts at the first decision (after the opening roll, as gnubg's does)
             out.start_value0 = in_unit(game, max(values) if mover == 0 else -max(values))
             first = False
@@ -314,8 +361,11 @@ def analyse(
             value0=played_value if mover == 0 else in_unit(game, -values[index]),
             candidates=len(candidates),
         )
+        view = turn_start.cube
+        if view is not None:
+            move.game_number, move.cube = view.game_number, view.value
         dice = getattr(turn_start, "dice", None)
-        if out.unit == "equity" and dice:
+        if game.has_chance and dice:
             move.dice = "".join(map(str, dice[:2]))
         if pending_luck is not None and pending_roller == mover:
             move.luck = pending_luck
@@ -323,7 +373,7 @@ def analyse(
         out.moves.append(move)
         if progress is not None:
             progress(1)
-    out.result = final.result_text() if final.is_terminal() else ""
+    out.result = final.result_text() if final.is_terminal() else out.game_results.get(_game_of(final) - 1, "")
     if skipped_cube:
         out.notes.append(f"{skipped_cube} cube decision{'s' if skipped_cube != 1 else ''} not analysed: "
                          f"{out.agent} gives no cube equities (td and gnubg agents do)")  # fmt: skip
@@ -336,18 +386,34 @@ def score_cube(agent: Agent, state: State, candidates: Sequence[games.Turn]) -> 
     `Evaluation.cube` is from the doubler's view: no double -> "no double"; double -> the better of
     "double, take" and "double, drop" for the taker (the lower for the doubler); at the take decision the
     taker's take/drop (a beaver is valued as a take) are their negations. Match-winning chances p become
-    2p - 1, the match's payoff scale.
+    2p - 1, the match's payoff scale; money points are divided by the cube's value (normalised, as the plays).
     """
     ev = agent.evaluate(state)
     cube = ev.cube if ev is not None else None
     needed = ("no double", "double, take", "double, drop")
     if not cube or any(k not in cube for k in needed):
         return None
-    e = {k: (2 * cube[k] - 1 if ev.cube_units == "mwc" else cube[k]) for k in needed}
+    per = 1.0 if ev.cube_units == "mwc" else float(state.cube.value)
+    e = {k: (2 * cube[k] - 1 if ev.cube_units == "mwc" else cube[k] / per) for k in needed}
     doubler = {"roll": e["no double"], "double": min(e["double, take"], e["double, drop"])}
     taker = {"take": -e["double, take"], "beaver": -e["double, take"], "drop": -e["double, drop"]}
     table = doubler if state.cube.decision == "double" else taker
     return [table[state.action_to_string(t.actions[0])] for t in candidates]
+
+
+def game_result_text(game: Game, result: GameResult) -> str:
+    """'O wins (X dropped the double, 1 point)', 'X wins (gammon, cube 2, 4 points)': a game of a match that ended."""
+    win, lose = game.player_names[result.winner], game.player_names[1 - result.winner]
+    pts = f"{result.points} point{'s' if result.points != 1 else ''}"
+    if result.kind == "drop":
+        return f"{win} wins ({lose} dropped the double, {pts})"
+    cube = f", cube {result.cube_value}" if result.cube_value > 1 else ""
+    return f"{win} wins ({result.kind if result.kind != 'single' else 'single game'}{cube}, {pts})"
+
+
+def _game_of(state: State) -> int:
+    """Which game of a match `state` is in, from 0 (0 without the cube)."""
+    return state.cube.game_number if state.cube is not None else 0
 
 
 def count_turns(start: State, actions: Sequence[int]) -> int:

@@ -36,7 +36,8 @@ def plot_analysis(analysis: Analysis, path: str | Path) -> Path:
     else:
         ax.axhline(0.5, color="grey", linewidth=0.6)
         ax.set_ylim(-0.02, 1.02)
-        ax.set_ylabel(f"win probability for {a.game.player_names[0]}")
+        what = "match-winning chance" if a.unit == "match-winning chance" else "win probability"
+        ax.set_ylabel(f"{what} for {a.game.player_names[0]}")
     ax.set_xlabel("ply (turns played)")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_title(f"{a.source or a.game.name}: {a.agent}", fontsize=9)

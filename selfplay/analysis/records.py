@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from games import Game, State
+from games.backgammon.mat import read_mat
 from games.spec import GameSpec
 from selfplay.arena.store import Store
 
@@ -28,9 +29,44 @@ class GameRecord:
     names: tuple[str, str] = ("player 0", "player 1")
 
 
-def sniff_game(text: str) -> str:
-    """The game spec a record's text is most likely of: PDN is checkers, Position IDs backgammon (a cube record's
-    header line names its match length or money rules)."""
+_MAT_HEADER = re.compile(r"^\s*(\d+)\s+[Pp]oint\s+[Mm]atch\b")
+_MAT_TAG = re.compile(r'^;\s*\[([^"\]]+?)\s+"(.*)"\]\s*$')
+
+
+def mat_tags(text: str) -> dict[str, str]:
+    """The `; [Key "value"]` comment lines of a .mat file (gnubg's match comment; our export's agent specs)."""
+    return {m.group(1): m.group(2) for line in text.splitlines() if (m := _MAT_TAG.match(line.strip()))}
+
+
+def mat_length(text: str) -> int | None:
+    """The match length of a .mat text (' 7 point match'; 0 for a money session), None if it is not one."""
+    for line in text.splitlines():
+        if line.strip() and not line.lstrip().startswith(";"):
+            m = _MAT_HEADER.match(line)
+            return int(m.group(1)) if m else None
+    return None
+
+
+def _mat_game(text: str, length: int) -> str:
+    """The game spec of a .mat text: its `Rules` comment (our export), else the match length (money: the
+    Jacoby and Beavers comments, gnubg's defaults, on, without them)."""
+    rules = mat_tags(text).get("Rules", "")
+    if rules.startswith("backgammon"):
+        return rules
+    if length:
+        return f"backgammon,match={length}"
+    tags = {k.lower(): v.lower() for k, v in mat_tags(text).items()}
+    jacoby, beavers = tags.get("jacoby", "on") == "on", tags.get("beavers", "on") == "on"
+    return f"backgammon,cube=money,jacoby={jacoby},beavers={beavers}".lower()
+
+
+def sniff_game(text: str) -> str | None:
+    """The game spec a record's text is most likely of: PDN is checkers, Position IDs or a .mat backgammon (a cube
+    record's header line names its match length or money rules), cell names or `# key: value` tags tic-tac-toe;
+    None when it looks like none of them."""
+    length = mat_length(text)
+    if length is not None:
+        return _mat_game(text, length)
     lines = [line.strip() for line in text.splitlines() if line.strip()]
     for line in lines:  # a cube record's first line names its rules: the game spec that reads it
         m = re.match(r"^; selfplay backgammon record \((\d+)-point match(, win/loss scoring)?\)$", line)
@@ -47,7 +83,12 @@ def sniff_game(text: str) -> str:
         return "backgammon"
     if any(line.startswith("[") for line in lines) or any(re.search(r"\d+\.\s*\d{1,2}[-x]\d{1,2}", x) for x in lines):
         return "checkers"
-    return "tictactoe"
+    moves = [line for line in lines if not line.startswith("#")]
+    if any(re.match(r"^#\s*[\w ]+:", line) for line in lines) or (
+        moves and all(re.match(r"^[A-Za-z]\d\b", line) for line in moves)
+    ):
+        return "tictactoe"  # the default record format: `# key: value` tags, one cell a line
+    return None
 
 
 def names_from_tags(game: Game, tags: dict[str, str]) -> tuple[str, str]:
@@ -74,7 +115,14 @@ def read_records(path: str | Path, game: GameSpec | None = None) -> list[GameRec
     if not text.strip():
         raise ValueError(f"{p} is empty: no game to analyse")
     name = str(game) if game is not None else sniff_game(text)  # the spec as the file's tags spell it
+    if name is None:
+        raise ValueError(
+            f"cannot tell the game of {p}: not a tic-tac-toe record, checkers PDN, backgammon record or .mat file"
+            " (give --game)"
+        )
     played = (game or GameSpec.parse(name)).make()
+    if mat_length(text) is not None:
+        return _mat_records(p, text, played, name)
     try:
         records = played.parse_records(text)
     except ValueError as e:
@@ -84,6 +132,32 @@ def read_records(path: str | Path, game: GameSpec | None = None) -> list[GameRec
     for i, (start, actions, tags) in enumerate(records, 1):
         label = str(p) if len(records) == 1 else f"{p}, game {i}"
         out.append(GameRecord(played, start, list(actions), tags, label, names_from_tags(played, tags)))
+    return out
+
+
+def _mat_records(p: Path, text: str, played: Game, name: str) -> list[GameRecord]:
+    """Every game of a .mat file (a match or a money session), each a record of its own (left column = player 0)."""
+    if played.name != "backgammon" or played.cube is None:
+        raise ValueError(f"{p}: a .mat file is a backgammon match or money session; the game given is {name}")
+    resigned: list[tuple[int, int, int]] = []
+    try:
+        names, pieces = read_mat(text, played, resigned)
+    except ValueError as e:
+        first = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise ValueError(f"{p}: not a readable .mat file ({name}): {first}") from None
+    tags = mat_tags(text)
+    shown = (tags.get("Player 1") or names[0] or "player 0", tags.get("Player 2") or names[1] or "player 1")
+    out = []
+    ended = {k: (winner, points) for k, winner, points in resigned}
+    for i, (start, actions) in enumerate(pieces, 1):
+        label = str(p) if len(pieces) == 1 else f"{p}, game {i}"
+        record_tags = dict(tags)
+        if i - 1 in ended:  # 'Wins N points' before the game's end: a resignation
+            winner, points = ended[i - 1]
+            letters = played.player_names
+            record_tags["Result"] = (f"{letters[1 - winner]} resigns; {letters[winner]} wins "
+                                     f"{points} point{'s' if points != 1 else ''}")  # fmt: skip
+        out.append(GameRecord(played, start, list(actions), record_tags, label, (shown[0], shown[1])))
     return out
 
 

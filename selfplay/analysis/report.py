@@ -8,8 +8,13 @@ from selfplay.analysis.core import MARKS, Analysis
 
 
 def unit_text(analysis: Analysis) -> str:
-    """'equity (points per game)' or 'win-probability points'."""
-    return "equity (points per game)" if analysis.unit == "equity" else "win-probability points"
+    """'match-winning chance', 'equity (points per game ...)' or 'win-probability points'."""
+    if analysis.unit == "match-winning chance":
+        return "match-winning chance (0.01 = 1 %)"
+    if analysis.unit == "equity":
+        per = ", per cube value" if analysis.game.cube is not None else ""
+        return f"equity (points per game{per})"
+    return "win-probability points"
 
 
 def format_text(analysis: Analysis) -> str:
@@ -22,10 +27,16 @@ def format_text(analysis: Analysis) -> str:
     ]
     letters = a.game.player_names
     width = max([12] + [len(m.move) for m in a.moves] + [len(m.best) for m in a.moves])
-    roll = a.unit == "equity"
+    roll = a.game.has_chance
     head = f"{'ply':>4}  {'player':<7}" + (f"{'roll':<5}" if roll else "")
     lines.append(f"{head}{'move':<{width + 2}}{'best':<{width + 2}}{'loss':>7}  mark")
+    game_number = a.moves[0].game_number if a.moves else 0
     for m in a.moves:
+        if m.game_number != game_number:  # a match: a break between its games, with the result of the one ended
+            if game_number in a.game_results:
+                lines.append(f"result of game {game_number + 1}: {a.game_results[game_number]}")
+            game_number = m.game_number
+            lines.append(f"-- game {game_number + 1} --")
         text = f"{m.ply:>4}  {letters[m.player]:<7}" + (f"{m.dice:<5}" if roll else "")
         best = "=" if m.best == m.move else m.best
         loss = f"{m.loss:7.3f}" if not m.forced else f"{'forced':>7}"
@@ -37,11 +48,14 @@ def format_text(analysis: Analysis) -> str:
     for row in a.summary()["players"]:
         errors = ", ".join(f"{row['errors'][name]} {name}" for name in MARKS)
         text = (
-            f"{_who(letters[row['player']], row['name'])}: {row['moves']} moves ({row['unforced']} unforced); "
+            f"{_who(letters[row['player']], row['name'])}: {row['moves']} move{'s' if row['moves'] != 1 else ''} ({row['unforced']} unforced); "
             f"errors: {errors}; loss {row['total_loss']:.3f} total, {row['average_loss']:.4f} per unforced move"
         )
-        if roll:
+        if "error_rate_mwc" in row:
+            text += f"; error rate {row['error_rate_mwc']:.2f} % match-winning chance/move"
+        elif roll:
             text += f"; error rate {row['error_rate_mp']:.1f} mp/move"
+        if roll:
             if row.get("luck") is not None:
                 text += f"; luck {row['luck']:+.3f} ({row['luck_rate_mp']:+.1f} mp/roll)"
         lines.append(text)

@@ -72,4 +72,9 @@ def analyse_record(
         if luck_agent is not None and luck_agent is not agent:
             luck_agent.close()
     result.source = record.label
+    if not result.result:  # a game the moves do not finish: the record's result (a resignation), if it has one
+        given = record.tags.get("Result", "").strip()
+        if given and given != "*":
+            how = record.tags.get("Termination", "").strip()
+            result.result = f"{given} ({how})" if how else given
     return result

@@ -1,7 +1,8 @@
 """The one evaluation loop: schedule, play only the missing games, store, count, rate, plot.
 
 `play_scheduled` is what the arena CLI, SPRT and the learners' evaluations all run: tasks
-whose (pairing, game index) the store already holds under the schedule's key are skipped,
+whose (pairing, game index) the store already holds under the schedule's key, or whose game
+(`store.game_key`: game, agents by seat, chance seed, opening) it holds under any key, are skipped,
 the rest are played (in worker processes when asked) and stored as they finish. `Tally`
 counts a pairing's results from its first agent's side. `ArenaEvaluator` is the `evaluate`
 callback the learners receive (training/evaluation.py): it rates a checkpoint against
@@ -22,7 +23,7 @@ from games.spec import GameSpec
 from selfplay.arena import ratings
 from selfplay.arena.match import GameRecord
 from selfplay.arena.plots import plot_curves
-from selfplay.arena.runner import Task, play_tasks, schedule
+from selfplay.arena.runner import Task, TaskKeys, check_specs, play_tasks, schedule
 from selfplay.arena.stats import ppg_text
 from selfplay.arena.store import Store, StoredGame
 from training.evaluation import EvalReport, EvalRequest, MatchSummary
@@ -36,15 +37,19 @@ def play_scheduled(
     backend: str = "local",
     ray_address: str | None = None,
     chunk: int = 1,
+    identities: dict[str, str] | None = None,
 ) -> Iterator[tuple[Task, GameRecord]]:
     """Play the tasks the store lacks under schedule `key`, storing each game as it finishes.
 
     This process (the driver) writes the store; workers (local or Ray, `training.parallel`) only
-    return games. A task the store already holds is never handed out, and a retried task's game
-    arrives once, so no game is stored twice.
+    return games. A task the store already holds is never handed out (neither under this key nor, by
+    its game key, under any other), and a retried task's game arrives once, so no game is stored twice.
+    `identities` ({spec: agent identity}, as `check_specs` returns them) saves making each agent once more.
     """
     done = store.done(key)
-    todo = (t for t in tasks if (t.pairing, t.game_index) not in done)
+    stored = store.game_keys()
+    task_key = TaskKeys(identities)
+    todo = (t for t in tasks if (t.pairing, t.game_index) not in done and task_key(t) not in stored)
     results = play_tasks(todo, workers, backend, ray_address, chunk)
     try:
         for task, record in results:
@@ -186,11 +191,15 @@ class ArenaEvaluator:
                 key = f"{request.run}:{k}"
                 tasks = schedule(self.game, [(candidate, spec)], opponent.games, derive_seed(*request.seed, k),
                                  self.openings)  # fmt: skip
-                for _ in play_scheduled(store, key, tasks, self.workers, self.backend, self.ray_address):
+                task_key = TaskKeys(check_specs(self.game, [candidate, spec]))
+                for _ in play_scheduled(store, key, tasks, self.workers, self.backend, self.ray_address,
+                                        identities=task_key.identities):  # fmt: skip
                     bar.update(1)
                 tally = Tally()
-                for g in store.games(run=key):
-                    tally.add_stored(g)
+                by_key = {task_key(t): t for t in tasks}  # a game stored by another schedule counts once, here too
+                for g in store.games_by_key(set(by_key)):
+                    t = by_key[g.game_key]  # type: ignore[index]
+                    tally.add(t.a_player, g.payoffs, t.pair)
                 matches[opponent.name] = tally.summary(opponent.name)
             elo, others = ratings_by_step(store, str(self.game), self.marker, anchor)
         baselines = {a: v[0] for a, v in others.items() if a in anchors}

@@ -1,4 +1,7 @@
-"""The one curve plot: ratings (±95 %) against iterations, games or stored games, baselines as lines."""
+"""The one curve plot: ratings (±95 %) against iterations, games or stored games, baselines as lines.
+
+`plot_panels` stacks several such plots, one per scale (ratings of groups of agents never connected by games).
+"""
 
 from __future__ import annotations
 
@@ -32,6 +35,18 @@ def plot_curves(
     return path
 
 
+def plot_panels(path: str | Path, panels: Sequence[tuple[str, dict[str, Curve]]], xlabel: str, title: str) -> Path:
+    """A PNG of several `plot_curves` panels stacked, one per (ylabel, curves): curves on different scales."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig = draw_panels(panels, xlabel, title)
+    with atomic_target(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return path
+
+
 def draw_curves(curves: dict[str, Curve], hlines: dict[str, float], xlabel: str, ylabel: str, title: str) -> Any:
     """The matplotlib figure of `plot_curves` (legend outside the axes once there are more than six entries)."""
     import matplotlib
@@ -41,6 +56,32 @@ def draw_curves(curves: dict[str, Curve], hlines: dict[str, float], xlabel: str,
 
     many = len(curves) + len(hlines) > 6
     fig, ax = plt.subplots(figsize=(10 if many else 7, 5))
+    _draw_axes(ax, curves, hlines, xlabel, ylabel, title, many)
+    fig.tight_layout()
+    return fig
+
+
+def draw_panels(panels: Sequence[tuple[str, dict[str, Curve]]], xlabel: str, title: str) -> Any:
+    """The matplotlib figure of `plot_panels`: one axes per panel, each with its own y scale and legend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = list(panels) or [("", {})]
+    many = max(len(curves) for _, curves in panels) > 6
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10 if many else 7, 3.5 * len(panels)), squeeze=False)
+    for k, (ax, (ylabel, curves)) in enumerate(zip(axes[:, 0], panels, strict=True)):
+        _draw_axes(ax, curves, {}, xlabel, ylabel, f"group {k + 1} of {len(panels)}", many)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _draw_axes(ax: Any, curves: dict[str, Curve], hlines: dict[str, float], xlabel: str, ylabel: str, title: str,
+               many: bool) -> None:  # fmt: skip
+    import matplotlib.pyplot as plt
+
     markers = "os^vD<>phx*+"
     colours = plt.get_cmap("tab20" if many else "tab10")
     for i, (name, (xs, ys, cis)) in enumerate(curves.items()):
@@ -61,5 +102,3 @@ def draw_curves(curves: dict[str, Curve], hlines: dict[str, float], xlabel: str,
             ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
         else:
             ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig

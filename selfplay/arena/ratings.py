@@ -8,6 +8,12 @@ of agents that met gets one virtual draw (no advantage term), so ratings stay fi
 agent wins every game; a very weak Gaussian prior (σ = 3000 Elo) keeps agents that never met
 the anchor's group finite too. The fit is Newton's method on the (concave) log-posterior.
 
+Agents never connected by games (two arenas in one database) have no common scale: `fit` splits
+the games graph into its connected components ("groups") and rates each against its own anchor
+(the requested one where the group has it, else `random`, else the group's first agent by name);
+`format_table` prints one table per group under a warning, `plot_history` one panel per group, and
+`RatingTable.los` refuses to compare agents of different groups.
+
 Confidence intervals are from the curvature: the covariance is the inverse of the negative
 Hessian at the maximum (with the anchor's rating fixed at 0), ±1.96σ for 95 %. The
 likelihood of superiority of i over j is Φ((r_i − r_j) / σ_ij).
@@ -23,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from selfplay.arena.plots import plot_curves
+from selfplay.arena.plots import plot_curves, plot_panels
 
 K = math.log(10) / 400  # Elo -> natural logit
 PRIOR_SIGMA = 3000.0
@@ -43,6 +49,7 @@ class Rating:
     first: tuple[int, int, int] = (0, 0, 0)  # W/D/L as player 0
     second: tuple[int, int, int] = (0, 0, 0)  # W/D/L as player 1
     pentanomial: tuple[int, int, int, int, int] = (0, 0, 0, 0, 0)  # pairs scoring 0, ½, 1, 1½, 2
+    group: int = 0  # the connected group of agents it is rated in (RatingTable.anchors[group] = 0)
 
     @property
     def score(self) -> float:
@@ -52,13 +59,25 @@ class Rating:
 
 @dataclass
 class RatingTable:
-    """Fitted ratings, their covariance and the first-player advantage."""
+    """Fitted ratings, their covariance and the first-player advantage.
 
-    ratings: list[Rating]
-    anchor: str
-    advantage: float | None  # fitted first-player advantage in Elo, or None when not fitted
-    covariance: np.ndarray = field(repr=False)  # [M, M] over `order`, Elo²
+    The agents fall into groups connected by games (`anchors[g]` is group g's anchor, rated 0; the
+    group holding the requested anchor is group 0): ratings compare only within a group, and the
+    covariance between groups is zero because nothing links them, not because they are known.
+    """
+
+    ratings: list[Rating]  # group by group, strongest first within each
+    anchor: str  # group 0's anchor
+    advantage: float | None  # fitted first-player advantage in Elo (group 0), or None when not fitted
+    covariance: np.ndarray = field(repr=False)  # [M, M] over `order`, Elo²; block-diagonal by group
     order: list[str] = field(repr=False)
+    anchors: list[str] = field(default_factory=list)  # by group
+    advantages: list[float | None] = field(default_factory=list)  # by group
+
+    @property
+    def groups(self) -> int:
+        """How many groups of agents never connected by games (1 when every agent is linked to the anchor)."""
+        return max(1, len(self.anchors))
 
     def rating(self, agent: str) -> Rating:
         """The row of `agent`."""
@@ -68,7 +87,9 @@ class RatingTable:
         raise KeyError(f"no rating for agent {agent!r}")
 
     def los(self, a: str, b: str) -> float:
-        """Likelihood that a is stronger than b."""
+        """Likelihood that a is stronger than b (ValueError when no games connect them)."""
+        if self.rating(a).group != self.rating(b).group:
+            raise ValueError(f"{a} and {b} are never connected by games: their ratings are not comparable")
         i, j = self.order.index(a), self.order.index(b)
         c = self.covariance
         var = c[i, i] + c[j, j] - 2 * c[i, j]
@@ -160,11 +181,30 @@ def fit(
     first_move_advantage: bool = False,
     games: Sequence | None = None,
 ) -> RatingTable:
-    """The rating table of every agent with stored games of `game` (or of the given games)."""
+    """The rating table of every agent with stored games of `game` (or of the given games).
+
+    Each group of agents connected by games is fitted on its own, against its own anchor
+    (`group_anchor`): agents with no chain of games between them get no common scale.
+    """
     stored = list(games) if games is not None else store.games(game=game)
-    elo, cov, order, advantage = fit_bradley_terry(
-        ((g.agents[0], g.agents[1], g.score(0)) for g in stored), anchor, first_move_advantage
-    )
+    order = sorted({a for g in stored for a in g.agents})
+    groups = connected_groups((g.agents for g in stored), anchor)
+    group_of = {a: k for k, members in enumerate(groups) for a in members}
+    elo: dict[str, float] = {}
+    cov = np.zeros((len(order), len(order)))
+    anchors: list[str] = []
+    advantages: list[float | None] = []
+    for k, members in enumerate(groups):
+        anchors.append(group_anchor(members, anchor))
+        e, c, o, adv = fit_bradley_terry(
+            ((g.agents[0], g.agents[1], g.score(0)) for g in stored if group_of[g.agents[0]] == k),
+            anchors[-1],
+            first_move_advantage,
+        )
+        elo.update(e)
+        advantages.append(adv)
+        at = [order.index(a) for a in o]
+        cov[np.ix_(at, at)] = c
     counts = {a: {"first": [0, 0, 0], "second": [0, 0, 0]} for a in order}
     pairs: dict[tuple, list] = defaultdict(list)
     for g in stored:
@@ -198,32 +238,93 @@ def fit(
                 first=tuple(f),
                 second=tuple(sec),
                 pentanomial=tuple(penta[a]),
+                group=group_of[a],
             )
         )
-    ratings.sort(key=lambda r: -r.elo)
-    anchor_name = anchor if anchor in elo else (order[0] if order else anchor)
-    return RatingTable(ratings, anchor_name, advantage, cov, order)
+    ratings.sort(key=lambda r: (r.group, -r.elo))
+    return RatingTable(
+        ratings,
+        anchors[0] if anchors else anchor,
+        advantages[0] if advantages else None,
+        cov,
+        order,
+        anchors,
+        advantages,
+    )
+
+
+def connected_groups(pairs: Iterable[tuple[str, str]], anchor: str | None = None) -> list[list[str]]:
+    """The agents of the games graph (one edge per game's two agents) split into connected groups.
+
+    Each group sorted by name; the group holding `anchor` first, then larger groups before smaller,
+    then by first name.
+    """
+    parent: dict[str, str] = {}
+
+    def root(a: str) -> str:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for a, b in pairs:
+        parent.setdefault(a, a)
+        parent.setdefault(b, b)
+        ra, rb = root(a), root(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    members: dict[str, list[str]] = defaultdict(list)
+    for a in sorted(parent):
+        members[root(a)].append(a)
+    return sorted(members.values(), key=lambda m: (anchor not in m, -len(m), m[0]))
+
+
+def group_anchor(members: Sequence[str], anchor: str | None) -> str:
+    """A group's anchor: `anchor` where the group has it, else `random`, else its first agent by name."""
+    for name in (anchor, "random"):
+        if name in members:
+            return name  # type: ignore[return-value]
+    return sorted(members)[0]
 
 
 def format_table(table: RatingTable, only: Sequence[str] | None = None) -> str:
-    """The ratings as a text table, strongest first (`only`: glob patterns of the agents to list)."""
+    """The ratings as a text table, strongest first (`only`: glob patterns of the agents to list).
+
+    Agents in groups never connected by games get one table per group (each with its own anchor)
+    under a one-line warning, so no row is read against another group's scale.
+    """
     shown = [r for r in table.ratings if matches(r.agent, only)]
     width = max([10] + [len(r.agent) for r in shown]) + 2
     head = (
         f"{'agent':<{width}}{'Elo':>7}{'±95%':>7}{'games':>7}{'score':>7}{'W/D/L':>14}{'draw':>6}"
         f"{'as first W/D/L':>16}{'as second W/D/L':>17}   pairs 0/½/1/1½/2"
     )
-    lines = [head]
-    for r in shown:
-        wdl = f"{r.wins}/{r.draws}/{r.losses}"
-        draw = 100 * r.draws / r.games if r.games else 0.0
+    n = table.groups
+    lines = []
+    if n > 1:
         lines.append(
-            f"{r.agent:<{width}}{r.elo:>7.0f}{r.ci95:>7.0f}{r.games:>7}{100 * r.score:>6.1f}%{wdl:>14}{draw:>5.0f}%"
-            f"{'/'.join(map(str, r.first)):>16}{'/'.join(map(str, r.second)):>17}   {'/'.join(map(str, r.pentanomial))}"
+            f"warning: these agents form {n} groups never connected by games; each group is rated against its own "
+            "anchor, and ratings compare only within a group"
         )
-    lines.append(f"anchor: {table.anchor} = 0 Elo; ±95% from the likelihood's curvature")
-    if table.advantage is not None:
-        lines.append(f"first-player advantage: {table.advantage:+.0f} Elo")
+    for k in range(n):
+        rows = [r for r in shown if r.group == k]
+        if n > 1 and not rows:
+            continue
+        if n > 1:
+            lines += ([""] if len(lines) > 1 else []) + [f"group {k + 1} of {n}:"]
+        lines.append(head)
+        for r in rows:
+            wdl = f"{r.wins}/{r.draws}/{r.losses}"
+            draw = 100 * r.draws / r.games if r.games else 0.0
+            lines.append(
+                f"{r.agent:<{width}}{r.elo:>7.0f}{r.ci95:>7.0f}{r.games:>7}{100 * r.score:>6.1f}%{wdl:>14}{draw:>5.0f}%"
+                f"{'/'.join(map(str, r.first)):>16}{'/'.join(map(str, r.second)):>17}   {'/'.join(map(str, r.pentanomial))}"
+            )
+        anchor = table.anchors[k] if table.anchors else table.anchor
+        advantage = table.advantages[k] if table.advantages else table.advantage
+        lines.append(f"anchor: {anchor} = 0 Elo; ±95% from the likelihood's curvature")
+        if advantage is not None:
+            lines.append(f"first-player advantage: {advantage:+.0f} Elo")
     return "\n".join(lines)
 
 
@@ -245,14 +346,32 @@ def plot_history(
 
     `only`: glob patterns; just the agents matching one are drawn (the fit still uses every game).
     `games`: the stored games to use (default: every game of `game`).
+    A point is drawn only while the agent is rated against its final group's anchor (before it is
+    connected to that anchor by games its rating is on another scale). Groups never connected by
+    games get a panel each, with its own anchor.
     """
     stored = list(games) if games is not None else store.games(game=game)
+    final = fit(store, game, anchor=anchor, games=stored)
     cuts = sorted({max(1, round(len(stored) * (i + 1) / points)) for i in range(points)})
     history: dict[str, list[tuple[int, float, float]]] = defaultdict(list)
     for k in cuts:
-        table = fit(store, game, anchor=anchor, games=stored[:k])
+        table = final if k == len(stored) else fit(store, game, anchor=anchor, games=stored[:k])
         for r in table.ratings:
-            history[r.agent].append((k, r.elo, r.ci95))
-    curves = {a: tuple(zip(*rows, strict=True)) for a, rows in sorted(history.items()) if matches(a, only)}
-    plot_curves(path, curves, {}, "games stored (in order of finishing)", f"Elo ({anchor} = 0)",
-                f"{game}: ratings over time (±95%)")  # fmt: skip
+            if table.anchors[r.group] == final.anchors[final.rating(r.agent).group]:
+                history[r.agent].append((k, r.elo, r.ci95))
+    panels = []
+    for g, group_anchor_name in enumerate(final.anchors or [anchor]):
+        curves = {
+            a: tuple(zip(*rows, strict=True))
+            for a, rows in sorted(history.items())
+            if matches(a, only) and final.rating(a).group == g
+        }
+        if curves or final.groups == 1:
+            panels.append((f"Elo ({group_anchor_name} = 0)", curves))
+    xlabel, title = "games stored (in order of finishing)", f"{game}: ratings over time (±95%)"
+    if final.groups == 1:
+        plot_curves(path, panels[0][1], {}, xlabel, panels[0][0], title)
+    else:
+        plot_panels(
+            path, panels, xlabel, f"{title}; {final.groups} groups never connected by games, each on its own scale"
+        )

@@ -7,6 +7,8 @@ processes or Ray tasks, through `training.parallel`) receive tasks (the game's `
 spec strings, never agent or game objects), keep one agent per spec, reseed it for every game, and send back the finished
 `GameRecord`; the parent (the driver) stores it. So the same command gives the
 same games whatever the number of workers, and `--resume` plays exactly the missing ones.
+The agents of a schedule are canonical specs in sorted order (`pairings`), so the same agents typed in
+another order or spelling are the same schedule, with the same key and the same games.
 """
 
 from __future__ import annotations
@@ -21,8 +23,9 @@ from dataclasses import dataclass
 import games
 from games.base import derive_seed, sample_outcome
 from games.spec import GameSpec
-from selfplay.agents import Agent, make_agent
+from selfplay.agents import Agent, canonical_spec, make_agent
 from selfplay.arena.match import GameRecord, pair_seed, play_game
+from selfplay.arena.store import game_key
 from training.parallel import make_backend
 
 
@@ -46,9 +49,27 @@ class Task:
         return self.game_index // 2
 
 
+def canonical_specs(specs: Iterable[str], what: str = "--agents") -> list[str]:
+    """Each spec's canonical text (`selfplay.agents.canonical_spec`), sorted; ValueError naming an agent given twice."""
+    seen: dict[str, str] = {}
+    for text in specs:
+        canonical = str(canonical_spec(text))
+        if canonical in seen:
+            same = f" ({seen[canonical]!r} and {text!r} are both {canonical})" if seen[canonical] != text else ""
+            raise ValueError(f"{what} lists the same agent twice{same}; give each agent once")
+        seen[canonical] = text
+    return sorted(seen)
+
+
 def pairings(specs: Sequence[str], gauntlet: str | None = None) -> list[tuple[str, str]]:
-    """Round robin over `specs`, or the gauntlet challenger against each of them."""
+    """Round robin over `specs`, or the gauntlet challenger against each of them, in canonical sorted order.
+
+    Specs are written canonically and sorted first, so the pairings (and with them every game's seeds, and
+    the schedule's key) do not depend on the order or spelling the agents were given in.
+    """
+    specs = sorted({str(canonical_spec(s)) for s in specs})
     if gauntlet is not None:
+        gauntlet = str(canonical_spec(gauntlet))
         others = [s for s in specs if s != gauntlet]
         if not others:
             raise ValueError("--gauntlet needs at least one other agent in --agents")
@@ -247,8 +268,29 @@ def play_tasks(
             results.close()  # type: ignore[attr-defined]
 
 
-def check_specs(game_spec: GameSpec, specs: Iterable[str]) -> None:
-    """Make (and close) every agent once, so config mistakes stop the run before any game."""
+def check_specs(game_spec: GameSpec, specs: Iterable[str]) -> dict[str, str]:
+    """Make (and close) every agent once, so config mistakes stop the run before any game: {spec: its identity}."""
     game = game_spec.make()
+    identities = {}
     for spec in specs:
-        make_agent(spec, game, seed=0).close()
+        agent = make_agent(spec, game, seed=0)
+        identities[spec] = agent.identity
+        agent.close()
+    return identities
+
+
+class TaskKeys:
+    """Each task's game key (`store.game_key`): the agents' identities (made once per spec, where not given)."""
+
+    def __init__(self, identities: dict[str, str] | None = None):
+        self.identities = dict(identities or {})
+        self.games: dict[GameSpec, str] = {}
+
+    def __call__(self, task: Task) -> str | None:
+        if task.game not in self.games:
+            self.games[task.game] = str(GameSpec.of(task.game.make()))
+        for spec in task.specs:
+            if spec not in self.identities:
+                self.identities.update(check_specs(task.game, [spec]))
+        agents = (self.identities[task.specs[0]], self.identities[task.specs[1]])
+        return game_key(self.games[task.game], agents, task.seed, task.opening)

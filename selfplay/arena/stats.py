@@ -75,8 +75,14 @@ class HeadToHead:
         return 0.5 * (1 + math.erf((self.wins - self.losses) / math.sqrt(2 * decisive)))
 
     def summary(self) -> str:
-        """One line: score, Elo ± margin, LOS."""
-        if math.isfinite(self.elo):
+        """One line: score, Elo ± margin, LOS.
+
+        Draws alone carry no spread to take an interval from (the formula's margin would be 0), so a pairing
+        with no decisive game says so instead of printing ± 0.0.
+        """
+        if self.n and self.draws == self.n:
+            elo = f"Elo {self.elo + 0.0:+.1f} (every game drawn: no interval)"
+        elif math.isfinite(self.elo):
             elo = f"Elo {self.elo + 0.0:+.1f} ± {self.margin:.1f}"
         else:
             elo = f"Elo {'+' if self.elo > 0 else '-'}inf (every game {'won' if self.elo > 0 else 'lost'})"

@@ -3,32 +3,73 @@
 One file (default `arena.sqlite`) in WAL mode, so several arena processes may write at once
 and readers never block writers. The schema is versioned (`meta.schema_version`) and migrated
 forward on open (a database of a newer schema is refused with one line, so an old selfplay never
-misreads one). Records are buffered and committed in one transaction at least every
+misreads one). Every game has a key (`game_key`: the game, the agents in seat order, the chance seed
+and the opening), unique in the store, so a game already stored is never stored again, whatever schedule
+asks for it. Records are buffered and committed in one transaction at least every
 `commit_interval` seconds, so a killed arena loses at most the last second of games.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sqlite3
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from selfplay.agents import canonical_identity
 from selfplay.arena.match import GameRecord
 
 APPLICATION = "selfplay-arena"
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 FORFEIT_KINDS = (
     "crash",
     "illegal",
     "time",
 )  # the agent raised (a bug in code), played an illegal move, ran out of time
 
-# Forward migrations: MIGRATIONS[v] takes a database from version v - 1 to v.
-MIGRATIONS: dict[int, list[str]] = {
+
+def game_key(game: str, agents: Sequence[str], seed: int, opening: Sequence[int]) -> str | None:
+    """A game's key in the store: its game spec, agents in seat order (the pairing and the colours), chance seed and
+    opening (action ids). Two games of one key are the same game, so the store keeps one. None where both agents
+    have one name (agents not made from specs, say two `RandomAgent`s): their colours cannot be told apart."""
+    if agents[0] == agents[1]:
+        return None
+    text = json.dumps([game, list(agents), int(seed), [int(a) for a in opening]])
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _canonical_agents_and_keys(conn: sqlite3.Connection) -> None:
+    """Migration to v4 (issue 43): agent names in canonical form, a key for every game, later copies marked.
+
+    Two spellings of one agent (`mcts:sims=10,c=2` and `mcts:c=2.0,sims=10`) become its one canonical name; then
+    each game gets its key, the oldest of several games with one key keeps it and the later copies are kept
+    (nothing is deleted) but marked `duplicate_of` that game, so they are read and rated no more.
+    """
+    names = [r[0] for r in conn.execute("SELECT agent0 FROM games UNION SELECT agent1 FROM games")]
+    for name in names:
+        canonical = canonical_identity(name)
+        if canonical != name:
+            conn.execute("UPDATE games SET agent0 = ? WHERE agent0 = ?", (canonical, name))
+            conn.execute("UPDATE games SET agent1 = ? WHERE agent1 = ?", (canonical, name))
+    first: dict[str, int] = {}
+    rows = conn.execute("SELECT id, game, agent0, agent1, seed, opening, actions FROM games ORDER BY id").fetchall()
+    for id_, game, a0, a1, seed, opening, actions in rows:
+        key = game_key(game, (a0, a1), seed, json.loads(actions)[: len(json.loads(opening))])
+        if key is None:
+            continue
+        if key in first:
+            conn.execute("UPDATE games SET duplicate_of = ? WHERE id = ?", (first[key], id_))
+        else:
+            first[key] = id_
+            conn.execute("UPDATE games SET game_key = ? WHERE id = ?", (key, id_))
+
+
+# Forward migrations: MIGRATIONS[v] takes a database from version v - 1 to v (SQL, or a function of the connection).
+MIGRATIONS: dict[int, list[str | Callable[[sqlite3.Connection], None]]] = {
     1: [
         "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)",
         """CREATE TABLE games (
@@ -75,15 +116,23 @@ MIGRATIONS: dict[int, list[str]] = {
         "ALTER TABLE games ADD COLUMN score0 INTEGER",
         "ALTER TABLE games ADD COLUMN score1 INTEGER",
     ],
+    # v4 (issue 43): agents are stored under their canonical spec, and every game under its unique key
+    # (`game_key`), so neither a respelt agent nor a re-run schedule stores a game twice.
+    4: [
+        "ALTER TABLE games ADD COLUMN game_key TEXT",
+        "ALTER TABLE games ADD COLUMN duplicate_of INTEGER",
+        _canonical_agents_and_keys,
+        "CREATE UNIQUE INDEX games_by_key ON games (game_key)",
+    ],
 }
 # Columns each version added, read as NULL from a read-only, unmigrated older file.
-ADDED_COLUMNS = {2: ("forfeit_kind",), 3: ("game_options", "cube_value", "score0", "score1")}
+ADDED_COLUMNS = {2: ("forfeit_kind",), 3: ("game_options", "cube_value", "score0", "score1"), 4: ("game_key",)}
 
 
 COLUMNS = (
     "id, game, run, pairing, game_index, pair, agent0, agent1, seed, opening, moves, actions, players,"
     " move_seconds, payoff0, payoff1, result, forfeit, forfeit_kind, started, finished, game_options, cube_value,"
-    " score0, score1"
+    " score0, score1, game_key"
 )
 
 
@@ -117,6 +166,7 @@ class StoredGame:
     game_options: dict[str, Any] | None = None  # resolved options; None for games stored before schema v3
     cube_value: int | None = None  # the final cube value (games with a doubling cube)
     final_score: tuple[int, int] | None = None  # the final score (points of player 0, of player 1), where kept
+    game_key: str | None = None  # the game's unique key (store.game_key); None for games stored before schema v4
 
     def score(self, player: int) -> float:
         """1, 0.5 or 0 for `player`."""
@@ -178,8 +228,11 @@ class Store:
         self.conn.execute("BEGIN IMMEDIATE")
         try:
             for v in range(version + 1, SCHEMA_VERSION + 1):
-                for sql in MIGRATIONS[v]:
-                    self.conn.execute(sql)
+                for step in MIGRATIONS[v]:
+                    if callable(step):
+                        step(self.conn)
+                    else:
+                        self.conn.execute(step)
             self.conn.execute("INSERT OR REPLACE INTO meta VALUES ('application', ?)", (APPLICATION,))
             self.conn.execute("INSERT OR REPLACE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
             self.conn.execute("COMMIT")
@@ -217,6 +270,7 @@ class Store:
                 record.cube_value,
                 None if record.score is None else record.score[0],
                 None if record.score is None else record.score[1],
+                game_key(record.game, record.agents, record.seed, record.actions[: len(record.opening)]),
             )
         )
         if time.monotonic() - self._last_commit >= self.commit_interval:
@@ -230,8 +284,8 @@ class Store:
                 self.conn.executemany(
                     "INSERT OR IGNORE INTO games (game, run, pairing, game_index, pair, agent0, agent1, seed, opening,"
                     " moves, actions, players, move_seconds, payoff0, payoff1, result, forfeit, forfeit_kind, started,"
-                    " finished, game_options, cube_value, score0, score1)"
-                    f" VALUES ({', '.join('?' * 24)})",
+                    " finished, game_options, cube_value, score0, score1, game_key)"
+                    f" VALUES ({', '.join('?' * 25)})",
                     self._pending,
                 )
                 self.conn.execute("COMMIT")
@@ -263,7 +317,7 @@ class Store:
     ) -> Iterator[StoredGame]:
         """Like games(), lazily."""
         self.flush()
-        where, args = [], []
+        where, args = self._current(), []
         if game is not None:
             where.append("game = ?")
             args.append(game)
@@ -280,14 +334,24 @@ class Store:
             + " ORDER BY finished, id"
         )
         for row in self.conn.execute(sql, args):
-            yield _stored(row)
+            yield self._canonical(_stored(row))
 
     def game(self, game_id: int) -> StoredGame | None:
         """The stored game with this id, or None."""
         self.flush()
         columns = self._columns()
         row = self.conn.execute(f"SELECT {columns} FROM games WHERE id = ?", (int(game_id),)).fetchone()
-        return _stored(row) if row is not None else None
+        return self._canonical(_stored(row)) if row is not None else None
+
+    def _current(self) -> list[str]:
+        """The WHERE condition that leaves out the later copies of a game (marked by the v4 migration)."""
+        return ["duplicate_of IS NULL"] if self.version >= 4 else []
+
+    def _canonical(self, game: StoredGame) -> StoredGame:
+        """A game of a read-only, unmigrated older file with its agents named as v4 names them (canonically)."""
+        if self.version < 4:
+            game.agents = (canonical_identity(game.agents[0]), canonical_identity(game.agents[1]))
+        return game
 
     def _columns(self) -> str:
         """The SELECT list: columns a read-only, unmigrated older file lacks are read as NULL."""
@@ -301,9 +365,13 @@ class Store:
         """Identities of every agent with a stored game, sorted."""
         self.flush()
         sql = "SELECT agent0 FROM games {w} UNION SELECT agent1 FROM games {w}"
-        w = "WHERE game = ?" if game else ""
+        conditions = self._current() + (["game = ?"] if game else [])
+        w = "WHERE " + " AND ".join(conditions) if conditions else ""
         args = [game, game] if game else []
-        return sorted(r[0] for r in self.conn.execute(sql.format(w=w), args))
+        names = (r[0] for r in self.conn.execute(sql.format(w=w), args))
+        if self.version < 4:
+            names = (canonical_identity(n) for n in names)
+        return sorted(set(names))
 
     def game_names(self) -> list[str]:
         """Games with stored results, sorted."""
@@ -316,10 +384,39 @@ class Store:
         rows = self.conn.execute("SELECT pairing, game_index FROM games WHERE run = ?", (run,))
         return {(p, i) for p, i in rows}
 
+    def game_keys(self) -> set[str]:
+        """The key (`game_key`) of every stored game: a task whose key is here is played no more."""
+        self.flush()
+        if self.version < 4:
+            return set()
+        return {r[0] for r in self.conn.execute("SELECT game_key FROM games WHERE game_key IS NOT NULL")}
+
+    def games_by_key(self, keys: set[str]) -> list[StoredGame]:
+        """The stored games whose key is in `keys`, oldest first (whichever schedule stored them)."""
+        self.flush()
+        if self.version < 4:
+            return []
+        wanted, columns, found = sorted(k for k in keys if k is not None), self._columns(), []
+        for start in range(0, len(wanted), 500):  # SQLite's limit on bound parameters, well inside
+            chunk = wanted[start : start + 500]
+            sql = f"SELECT {columns} FROM games WHERE game_key IN ({', '.join('?' * len(chunk))})"
+            found += [_stored(row) for row in self.conn.execute(sql, chunk)]
+        return sorted(found, key=lambda g: (g.finished, g.id))
+
+    def schedules(self) -> list[tuple[str, str, list[str], int]]:
+        """(run key, game, agents, games) of every stored schedule, oldest first."""
+        self.flush()
+        w = " AND duplicate_of IS NULL" if self.version >= 4 else ""
+        rows = self.conn.execute(
+            "SELECT run, game, group_concat(agent0, char(10)), group_concat(agent1, char(10)), count(*), min(id)"
+            f" FROM games WHERE run IS NOT NULL{w} GROUP BY run, game ORDER BY min(id)"
+        )
+        return [(run, game, sorted(set(a0.split("\n")) | set(a1.split("\n"))), n) for run, game, a0, a1, n, _ in rows]
+
 
 def _stored(row: tuple) -> StoredGame:
     (id_, game, run, pairing, game_index, pair, a0, a1, seed, opening, moves, actions, players, secs, p0, p1,
-     result, forfeit, forfeit_kind, started, finished, options, cube, score0, score1) = row  # fmt: skip
+     result, forfeit, forfeit_kind, started, finished, options, cube, score0, score1, key) = row  # fmt: skip
     return StoredGame(
         id=id_,
         game=game,
@@ -343,4 +440,5 @@ def _stored(row: tuple) -> StoredGame:
         game_options=None if options is None else json.loads(options),
         cube_value=cube,
         final_score=None if score0 is None or score1 is None else (score0, score1),
+        game_key=key,
     )

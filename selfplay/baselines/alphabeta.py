@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from games import Game, State
-from games.agent import Agent, AgentSpecError, Evaluation, check_options, is_cube_decision
+from games.agent import Agent, AgentSpecError, Evaluation, Number, check_options, is_cube_decision
 
 EXACT, LOWER, UPPER = 0, 1, 2
 INF = math.inf
@@ -56,6 +56,7 @@ class AlphaBetaAgent(Agent):
     """Negamax alpha-beta over any deterministic (or chance-averaged) game."""
 
     kind = "alphabeta"
+    option_types: dict[str, Any] = {"depth": Number(int, low=1), "time": Number(float, above=0)}
 
     def __init__(self, game: Game, config: AlphaBetaConfig | None = None, seed: int | None = None):
         self.game = game
@@ -80,7 +81,7 @@ class AlphaBetaAgent(Agent):
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> AlphaBetaAgent:
         """`alphabeta:depth=N` and `alphabeta:time=S` (both: deepen to N within S seconds)."""
-        opts = check_options("alphabeta", arg, options, {"depth": int, "time": float})
+        opts = check_options("alphabeta", arg, options, cls.option_types)
         depth = opts.get("depth", None if "time" in opts else 4)
         try:
             return cls(game, AlphaBetaConfig(depth=depth, time=opts.get("time")), seed)

@@ -36,7 +36,15 @@ from pathlib import Path
 from typing import Any
 
 from games import Game, State, Turn
-from games.agent import AgentSpecError, Evaluation, TurnAgent, check_options, cube_action_named, is_cube_decision
+from games.agent import (
+    AgentSpecError,
+    Evaluation,
+    Number,
+    TurnAgent,
+    check_options,
+    cube_action_named,
+    is_cube_decision,
+)
 from games.backgammon import PASS, BackgammonState, encode_position_id
 from games.base import split_turns
 
@@ -347,6 +355,8 @@ class GnubgAgent(TurnAgent):
 
     kind = "gnubg"
     games = ("backgammon",)
+    option_types: dict[str, Any] = {"ply": int, "level": str, "timeout": Number(float, above=0)}
+    option_defaults: dict[str, Any] = {"timeout": 30.0}
 
     def __init__(self, ply: int = 0, noise: float = 0.0, gnubg: Gnubg | None = None, timeout: float = 30.0):
         self.ec = eval_context(ply, noise)
@@ -489,10 +499,10 @@ class GnubgAgent(TurnAgent):
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> GnubgAgent:
         """`gnubg:ply=N` and `gnubg:level=NAME` (see the module docstring)."""
-        opts = check_options("gnubg", arg, options, {"ply": int, "level": str, "timeout": float})
+        opts = check_options("gnubg", arg, options, cls.option_types)
         if "ply" in opts and "level" in opts:
             raise AgentSpecError("agent 'gnubg': give ply=N or level=NAME, not both")
-        timeout = opts.get("timeout", 30.0)
+        timeout = opts.get("timeout", cls.option_defaults["timeout"])
         if "level" in opts:
             level = opts["level"]
             if level not in LEVELS:

@@ -8,18 +8,24 @@ reached between decisions, default 1; 0: a fresh tree each time), solver (1: MCT
 from __future__ import annotations
 
 import random
+from typing import Any
 
 from games import Game, State
-from games.agent import Agent, AgentSpecError, Evaluation, check_options, is_cube_decision
+from games.agent import Agent, AgentSpecError, Evaluation, Number, check_options, is_cube_decision
 from mcts import MCTSConfig, RolloutEvaluator, SearchResult, Tree, search
 
-OPTIONS: dict[str, type] = {"sims": int, "c": float, "rollouts": int, "reuse": int, "solver": int}
+OPTIONS: dict[str, Any] = {
+    "sims": Number(int, low=1), "c": Number(float, low=0), "rollouts": Number(int, low=1),
+    "reuse": Number(int, 0, 1), "solver": Number(int, 0, 1),
+}  # fmt: skip
 
 
 class MCTSAgent(Agent):
     """Plays the most visited root action (ties by its seeded generator); reuses its tree between moves."""
 
     kind = "mcts"
+    option_types = OPTIONS
+    option_defaults: dict[str, Any] = {"sims": 400, "c": 1.4, "rollouts": 1, "reuse": 1, "solver": 0}
 
     def __init__(
         self,
@@ -40,7 +46,7 @@ class MCTSAgent(Agent):
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> MCTSAgent:
         """`mcts:sims=N,c=C,rollouts=R,reuse=0|1,solver=0|1`."""
-        opts = check_options("mcts", arg, options, OPTIONS)
+        opts = {**cls.option_defaults, **check_options("mcts", arg, options, OPTIONS)}
         try:
             config = MCTSConfig(
                 num_simulations=opts.get("sims", 400),
@@ -81,12 +87,24 @@ class MCTSAgent(Agent):
 
     def evaluate(self, state: State) -> Evaluation:
         """The root value (mover's view, payoff units) and the most visited actions, best first."""
+        return self._evaluation(self._search(state))
+
+    def act_with_info(self, state: State) -> tuple[int, Evaluation | None]:
+        """One search: the most visited action, and the evaluation of that same search."""
+        if is_cube_decision(state):
+            return self.cube_action(state), None
         result = self._search(state)
+        action = result.select_action(0.0)
+        return action, self._evaluation(result, action)
+
+    def _evaluation(self, result: SearchResult, chosen: int | None = None) -> Evaluation:
+        """The search's evaluation; `chosen` (the action played, where given) leads the actions it ties with."""
+        ranked = sorted(result.top(len(result.actions)), key=lambda t: (-t[1], t[0] != chosen))[:5]
         return Evaluation(
             value=result.value * self.game.max_payoff,
-            top=tuple((a, float(n)) for a, n, _ in result.top(5)),
+            top=tuple((a, float(n)) for a, n, _ in ranked),
             unit="visits",
-            q={a: q * self.game.max_payoff for a, _, q in result.top(5)},
+            q={a: q * self.game.max_payoff for a, _, q in ranked},
             pv=tuple(result.pv()),
             simulations=result.simulations,
         )

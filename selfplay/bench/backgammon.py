@@ -18,6 +18,7 @@ import statistics
 import time
 
 import games
+from games.agent import Number
 from games.backgammon import BackgammonState
 from games.base import sample_outcome
 from selfplay.agents import make_agent
@@ -78,7 +79,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The benchmark's flags."""
-    p.add_argument("--seconds", type=float, default=3.0, help="seconds per timed run (default 3)")
+    p.add_argument("--seconds", type=Number(float).flag(), default=3.0, help="seconds per timed run (default 3)")
     p.add_argument("--repeats", type=int, default=3, help="timed runs; the median is reported (default 3)")
     p.add_argument("--positions", type=int, default=2000, help="turn starts to time plays() on (default 2000)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")

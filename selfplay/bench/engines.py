@@ -8,6 +8,7 @@ import statistics
 import time
 
 import games
+from games.agent import Number
 from games.base import sample_outcome
 from games.spec import GameSpec
 from selfplay.bench import batched
@@ -64,7 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The benchmark's flags."""
     p.add_argument("--game", type=game_type, action="append", metavar=GAME_METAVAR,
                    help=game_help("game to time (repeatable; default all)"))  # fmt: skip
-    p.add_argument("--seconds", type=float, default=2.0, help="seconds per timed run (default 2)")
+    p.add_argument("--seconds", type=Number(float).flag(), default=2.0, help="seconds per timed run (default 2)")
     p.add_argument("--repeats", type=int, default=3, help="timed runs per game; the median is reported (default 3)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     batched.add_arguments(p)  # --batched and its options (selfplay/bench/batched.py)

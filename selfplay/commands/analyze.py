@@ -1,7 +1,7 @@
 """`selfplay analyze FILE | --db DB --game-id N`: every move scored by a strong agent, errors marked, the curve drawn.
 
-Reads a tic-tac-toe record, a checkers PDN (every game in it) or a backgammon record (what
-`selfplay play`'s `save` writes), or one stored arena game; prints one line a move (ply, player,
+Reads a tic-tac-toe record, a checkers PDN (every game in it), a backgammon record (what
+`selfplay play`'s `save` writes) or a gnubg .mat file (every game of it), or one stored arena game; prints one line a move (ply, player,
 move, best move, loss in the game's unit, mark) and a summary per player, or `--json` the same
 as {"moves": [...], "summary": {...}}; `--plot PNG` (or `--out REPORT`, beside it) draws the
 value curve from player 0's view. Method, units and thresholds: docs/analysis.md.
@@ -23,7 +23,7 @@ from training.run import atomic_write
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `analyze` sub-command."""
     p = sub.add_parser("analyze", help="score every move of a game with a strong agent; mark the errors")
-    p.add_argument("file", nargs="?", help="a game record: tic-tac-toe text, checkers PDN, backgammon record")
+    p.add_argument("file", nargs="?", help="a game record: tic-tac-toe text, checkers PDN, backgammon record or .mat")
     add_game_argument(p, what="the record's game (default: read from it)")
     p.add_argument("--db", default=None, help="an arena database to take the game from (with --game-id)")
     p.add_argument("--game-id", type=int, default=None, help="the stored game's id (selfplay arena export lists them)")

@@ -16,18 +16,25 @@ standard error; with `--match N` every arena game is a whole N-point match (resu
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import os
+import sys
 from collections import defaultdict
 from pathlib import Path
 
 from tqdm import tqdm
 
+from games.agent import Number
 from games.spec import GameSpec, GameSpecError, has_option
+from selfplay.agents import canonical_spec
 from selfplay.arena import ratings
 from selfplay.arena.evaluate import Tally, play_scheduled
 from selfplay.arena.export import export_records
 from selfplay.arena.mat_export import mat_sessions, write_sessions
 from selfplay.arena.runner import (
     RAY_CHUNK,
+    TaskKeys,
+    canonical_specs,
     check_specs,
     make_task,
     pairings,
@@ -41,8 +48,11 @@ from selfplay.arena.store import Store
 from selfplay.commands.gamearg import add_game_argument
 from selfplay.commands.ratings import check_plot_path
 from training.parallel import BACKENDS, prepare_backend
+from training.run import check_writable
 
 MODES = ("run", "sprt", "export")
+MAX_WORKERS_PER_CPU = 4  # local worker processes beyond this many per CPU only slow the games down
+ELO, RATE, SECONDS = Number(float).flag(), Number(float, above=0, below=1).flag(), Number(float, above=0).flag()
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -70,10 +80,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     sprt_p.add_argument("agent_a", metavar="A", help="the agent under test")
     sprt_p.add_argument("agent_b", metavar="B", help="the baseline")
     _common(sprt_p)
-    sprt_p.add_argument("--elo0", type=float, default=0.0, help="Elo of H0 (default 0)")
-    sprt_p.add_argument("--elo1", type=float, default=10.0, help="Elo of H1 (default 10)")
-    sprt_p.add_argument("--alpha", type=float, default=0.05, help="false-positive rate (default 0.05)")
-    sprt_p.add_argument("--beta", type=float, default=0.05, help="false-negative rate (default 0.05)")
+    sprt_p.add_argument("--elo0", type=ELO, default=0.0, help="Elo of H0 (default 0)")
+    sprt_p.add_argument("--elo1", type=ELO, default=10.0, help="Elo of H1 (default 10)")
+    sprt_p.add_argument("--alpha", type=RATE, default=0.05, help="false-positive rate (default 0.05)")
+    sprt_p.add_argument("--beta", type=RATE, default=0.05, help="false-negative rate (default 0.05)")
     sprt_p.add_argument("--max-pairs", type=int, default=20000, help="stop undecided after this many pairs")
     sprt_p.set_defaults(func=run_sprt)
 
@@ -104,17 +114,37 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help=f"games per task sent to a worker (default 1 local, {RAY_CHUNK} Ray)")  # fmt: skip
     p.add_argument("--db", default="arena.sqlite", help="arena database (default arena.sqlite)")
     p.add_argument("--openings", default="auto", help="auto (the game's book), none, or random:K (default auto)")
-    p.add_argument("--move-time", type=float, default=None, metavar="S", help="forfeit a move slower than S seconds")
+    p.add_argument("--move-time", type=SECONDS, default=None, metavar="S", help="forfeit a move slower than S seconds")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def execution(args: argparse.Namespace) -> tuple[int, str, str | None, int]:
-    """(workers, backend, ray address, chunk) of --workers/--backend/--ray-address/--chunk, checked."""
+    """(workers, backend, ray address, chunk) of --workers/--backend/--ray-address/--chunk, checked; --db writable."""
+    check_writable(args.db, "--db")  # before any game is played
+    if args.workers < 0:
+        raise ValueError(f"--workers {args.workers}: give a number of worker processes >= 1 (0: one per CPU)")
+    cpus = os.cpu_count() or 1
+    if args.backend == "local" and args.workers > MAX_WORKERS_PER_CPU * cpus:
+        raise ValueError(f"--workers {args.workers}: this machine has {cpus} CPUs; give at most "
+                         f"{MAX_WORKERS_PER_CPU * cpus} local worker processes (0: one per CPU)")  # fmt: skip
     prepare_backend(args.backend, args.ray_address)
     chunk = args.chunk if args.chunk is not None else (RAY_CHUNK if args.backend == "ray" else 1)
     if chunk < 1:
         raise ValueError(f"--chunk must be >= 1, got {chunk}")
     return args.workers, args.backend, args.ray_address, chunk
+
+
+def capped(ex: tuple[int, str, str | None, int], games: int) -> tuple[int, str, str | None, int]:
+    """`execution`'s tuple with no more workers than tasks of `games` games (said on stderr when --workers was more)."""
+    workers, backend, address, chunk = ex
+    tasks = max(1, -(-games // chunk))
+    if workers > tasks:
+        print(f"--workers {workers}: {games} games to play, in {tasks} tasks of up to {chunk}: using {tasks} "
+              f"worker{'s' if tasks > 1 else ''}", file=sys.stderr)  # fmt: skip
+        workers = tasks
+    elif workers == 0 and backend == "local":
+        workers = min(os.cpu_count() or 1, tasks)
+    return workers, backend, address, chunk
 
 
 def resolve_game(args: argparse.Namespace) -> GameSpec:
@@ -146,39 +176,52 @@ def run(args: argparse.Namespace) -> int:
     """Play the schedule (or what is missing of it), then print the results and ratings."""
     spec = resolve_game(args)
     ex = execution(args)
-    specs = list(args.agents)
-    if args.gauntlet is not None and args.gauntlet not in specs:
-        specs = [args.gauntlet, *specs]
-    if len(set(specs)) != len(specs):
-        raise ValueError("--agents lists the same spec twice; give each agent once")
+    # Canonical specs, sorted: the same agents in any order or spelling are the same schedule (issue 43).
+    specs = canonical_specs(args.agents)
+    gauntlet = None if args.gauntlet is None else str(canonical_spec(args.gauntlet))
+    if gauntlet is not None and gauntlet not in specs:
+        specs = sorted([gauntlet, *specs])
     parse_openings(args.openings)
     if args.move_time is not None and args.move_time <= 0:
         raise ValueError("--move-time must be > 0 seconds")
     if args.plot:
         check_plot_path(args.plot)
-    pairs_of_specs = pairings(specs, args.gauntlet)
+    pairs_of_specs = pairings(specs, gauntlet)
     tasks = schedule(spec, pairs_of_specs, args.games, args.seed, args.openings, args.move_time)
     # The schedule's key leaves out --games: game i of a pairing is the same whatever the total, so asking
     # for more games of the same schedule extends it (only the missing games are played).
     key = run_key("run", str(spec), pairs_of_specs, args.seed, args.openings, args.move_time)
-    check_specs(spec, specs)
+    identities = check_specs(spec, specs)
+    task_key = TaskKeys(identities)
+    by_key = {task_key(t): t for t in tasks}  # each task's game key: a game stored under any schedule is done
     with Store(args.db) as store:
         done = store.done(key)
-        if done and not args.resume:
+        held = {k for k, t in by_key.items() if (t.pairing, t.game_index) in done} | (store.game_keys() & set(by_key))
+        if (done or held) and not args.resume:
             raise ValueError(
-                f"{args.db} already holds {len(done)} games of this schedule (same game, agents, seed and openings): "
-                "pass --resume to finish or extend it, or another --seed for new games"
+                f"{args.db} already holds {max(len(done), len(held))} games of this schedule (same game, agents, "
+                "seed and openings): pass --resume to finish or extend it, or another --seed for new games"
             )
+        if args.resume and not done and not held:
+            raise ValueError(f"--resume: {args.db} holds no games of this schedule (game {spec}, agents "
+                             f"{' '.join(specs)}, seed {args.seed}, openings {args.openings}); "
+                             f"{_stored_schedules(store)}; drop --resume to start it")  # fmt: skip
         tallies: dict[int, Tally] = defaultdict(Tally)  # pairing -> its first agent's results
-        missing = sum((t.pairing, t.game_index) not in done for t in tasks)
+        missing = sum(k not in held for k in by_key)
+        ex = capped(ex, missing)
         with tqdm(total=missing, disable=args.no_progress, unit="game", leave=False) as bar:
-            for task, record in play_scheduled(store, key, tasks, *ex):
+            for task, record in play_scheduled(store, key, tasks, *ex, identities=identities):
                 tallies[task.pairing].add(task.a_player, record.payoffs)
                 bar.update(1)
                 a, b = pairs_of_specs[task.pairing]
                 bar.set_postfix_str(f"{a} {tallies[task.pairing].text()} {b}")
         store.flush()
-        played = [g for g in store.games(run=key) if (g.game_index or 0) < args.games]
+        # This schedule's games, wherever stored (another schedule may have stored one first): seen as its tasks
+        played = [
+            dataclasses.replace(g, run=key, pairing=t.pairing, game_index=t.game_index, pair=t.pair)
+            for g in store.games_by_key(set(by_key))
+            for t in [by_key[g.game_key]]  # type: ignore[index]
+        ]
         game = spec.make()
         match = game.cube.match_length if game.cube is not None else 0
         unit = f"{match}-point matches" if match else "games"
@@ -191,6 +234,16 @@ def run(args: argparse.Namespace) -> int:
             ratings.plot_history(store, str(spec), args.plot, anchor=table.anchor)
             print(f"plot: {args.plot}")
     return 0
+
+
+def _stored_schedules(store: Store) -> str:
+    """'stored schedules: KEY (GAME: AGENTS, N games), ...' of the database, for the --resume error."""
+    rows = store.schedules()
+    if not rows:
+        return "it holds no schedules"
+    shown = "; ".join(f"{run} ({game}: {' '.join(agents)}, {n} games)" for run, game, agents, n in rows[:10])
+    more = f"; and {len(rows) - 10} more" if len(rows) > 10 else ""
+    return f"stored schedules: {shown}{more}"
 
 
 def _anchor(specs: list[str]) -> str:
@@ -225,13 +278,15 @@ def run_sprt(args: argparse.Namespace) -> int:
     """Play colour-swapped pairs until the SPRT decides."""
     spec = resolve_game(args)
     ex = execution(args)
+    args.agent_a, args.agent_b = str(canonical_spec(args.agent_a)), str(canonical_spec(args.agent_b))
     if args.agent_a == args.agent_b:
-        raise ValueError("sprt needs two different agents")
+        raise ValueError(f"sprt needs two different agents (both are {args.agent_a})")
     if args.max_pairs < 1:
         raise ValueError("--max-pairs must be >= 1")
+    ex = capped(ex, 2 * args.max_pairs)
     test = SPRT(args.elo0, args.elo1, args.alpha, args.beta)
     mode, k = parse_openings(args.openings)
-    check_specs(spec, [args.agent_a, args.agent_b])
+    identities = check_specs(spec, [args.agent_a, args.agent_b])
     game = spec.make()
     key = run_key("sprt", str(spec), args.agent_a, args.agent_b, args.seed, args.openings, args.elo0, args.elo1)
     print(f"SPRT {args.agent_a} vs {args.agent_b} on {spec}: H0 elo={args.elo0:g}, H1 elo={args.elo1:g}, "
@@ -245,9 +300,11 @@ def run_sprt(args: argparse.Namespace) -> int:
     verdict = None
     with Store(args.db) as store, tqdm(disable=args.no_progress, unit="pair", leave=False) as bar:
         done = store.done(key)
-        if done:
-            raise ValueError(f"{args.db} already holds games of this SPRT; use another --seed for a fresh test")
-        results = play_scheduled(store, key, tasks(), *ex)
+        first = [make_task(game, spec, 0, i, args.agent_a, args.agent_b, args.seed, mode, k, None) for i in (0, 1)]
+        if done or store.game_keys() & {TaskKeys(identities)(t) for t in first}:  # stored by this SPRT or an arena run
+            raise ValueError(f"{args.db} already holds games of this SPRT (the same agents, game and seed); "
+                             "use another --seed for a fresh test")  # fmt: skip
+        results = play_scheduled(store, key, tasks(), *ex, identities=identities)
         try:
             for task, record in results:
                 s = Tally().add(task.a_player, record.payoffs)
@@ -279,6 +336,7 @@ def run_export(args: argparse.Namespace) -> int:
     """Write stored games: checkers as PDN (--pdn), backgammon matches and money sessions as gnubg .mat (--mat)."""
     if not Path(args.db).is_file():
         raise ValueError(f"no arena database at {args.db}")
+    check_writable(args.pdn or args.mat, "--pdn" if args.pdn else "--mat")  # before the games are read
     if args.pdn:
         return _export_pdn(args)
     return _export_mat(args)

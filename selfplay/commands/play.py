@@ -21,6 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--from", dest="start", metavar="POSITION", help="start from a position (checkers FEN, backgammon Position ID)"
     )
+    p.add_argument(
+        "--hint-agent", metavar="SPEC", help="the agent that answers 'hint' (default: a fresh copy of the opponent)"
+    )
     p.add_argument("--watch", nargs=2, metavar=("A", "B"), help="watch agent A (first) play agent B")
     p.add_argument("--delay", type=float, default=None, help="seconds between moves in watch mode (default 0.5)")
     p.add_argument("--manual-dice", action="store_true", help="type the dice yourself (e.g. to replay a real game)")
@@ -33,6 +36,10 @@ def run(args: argparse.Namespace) -> int:
     delay = args.delay if args.delay is not None else (0.5 if args.watch else 0.0)
     if delay < 0:
         raise ValueError("--delay must be >= 0")
+    if args.watch and args.opponent is not None:
+        raise ValueError("--opponent has no effect with --watch A B (A and B play each other); give one of them")
+    if args.watch and args.hint_agent is not None:
+        raise ValueError("--hint-agent has no effect with --watch A B: no one is there to ask for a hint")
     session = build_session(
         args.game,
         args.opponent,
@@ -45,5 +52,6 @@ def run(args: argparse.Namespace) -> int:
         use_color(sys.stdout, args.no_color),
         sys.stdin,
         sys.stdout,
+        hint_agent=args.hint_agent,
     )
     return session.run()

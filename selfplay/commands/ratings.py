@@ -9,6 +9,7 @@ from selfplay.arena import ratings
 from selfplay.arena.evaluate import format_head_to_head, head_to_head
 from selfplay.arena.store import Store
 from selfplay.commands.gamearg import add_game_argument
+from training.run import check_writable
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,6 +46,7 @@ def check_plot_path(path: str) -> None:
         raise ValueError(f"--plot {path} is a directory; give a file name such as {target / 'ratings.png'}")
     if not target.parent.is_dir():
         raise ValueError(f"--plot {path}: the folder {target.parent} does not exist")
+    check_writable(path, "--plot")  # before any game is played or rated
 
 
 def run(args: argparse.Namespace) -> int:

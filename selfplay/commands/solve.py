@@ -9,8 +9,10 @@ import numpy as np
 
 import games
 from games import State
+from games.agent import Number
 from selfplay.commands.gamearg import add_game_argument
 from selfplay.trainers.tabular import opponent_policy
+from training.run import check_writable
 from training.tabular.dp import named_opponent, solve
 from training.tabular.mdp import build_mdp, outcome_probabilities
 from training.tabular.plots import plot_values
@@ -33,8 +35,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="random, minimax, self (both sides optimise: minimax backups), or an agent spec with policy(state) (default self)",
     )
     p.add_argument("--symmetry", action="store_true", help="solve over symmetry classes, map the policy back")
-    p.add_argument("--gamma", type=float, default=1.0, help="discount per step of the MDP (default 1.0)")
-    p.add_argument("--tol", type=float, default=1e-10, help="stop when the largest value change < tol (default 1e-10)")
+    finite = Number(float).flag()
+    p.add_argument("--gamma", type=finite, default=1.0, help="discount per step of the MDP (default 1.0)")
+    p.add_argument("--tol", type=finite, default=1e-10, help="stop when the largest value change < tol (default 1e-10)")
     p.add_argument(
         "--evaluation",
         choices=("iterative", "linear"),
@@ -81,6 +84,11 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0.0 <= args.gamma <= 1.0:
         raise ValueError(f"--gamma must be in [0, 1], got {args.gamma}")
+    if args.tol <= 0:
+        raise ValueError(f"--tol must be > 0, got {args.tol:g}")
+    for flag, path in (("--save", args.save), ("--plot", args.plot)):  # before the solve
+        if path:
+            check_writable(path, flag, make_parents=True)
     game = args.game.make()
     opponent = opponent_policy(args.opponent, game, args.seed)
     full = enumerate_states(game, max_states=args.max_states)

@@ -20,12 +20,12 @@ from games import make
 from games.spec import GameSpec
 from selfplay.arena.evaluate import ArenaEvaluator
 from selfplay.commands.gamearg import add_game_argument, name_only_game_type
-from training import config
+from training import checkpoints, config
 from training.alphazero.agent import agent_spec, export_network, parse_play_defaults
-from training.alphazero.config import AlphaZeroConfig
-from training.alphazero.loop import train_run
+from training.alphazero.config import AlphaZeroConfig, check_resumable
+from training.alphazero.loop import KIND, train_run
 from training.parallel import prepare_backend
-from training.run import RunFolder
+from training.run import RunFolder, check_more_to_do, check_writable
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -119,7 +119,13 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--export-from and --play-defaults need --export PT")
     if args.export:
         parse_play_defaults(args.play_defaults)  # a bad option fails before hours of training
+        check_writable(args.export, "--export")
     cfg = build_config(args)
+    if args.resume:
+        latest = checkpoints.load(Path(args.out) / "latest.pt", kind=KIND, game=cfg.game)
+        check_resumable(AlphaZeroConfig.from_dict(latest["config"]), cfg)  # a config clash is said first
+        done = int(latest["step"])
+        check_more_to_do(args.out, done, cfg.iterations, "--iterations", "iterations", "exporting" * bool(args.export))
     prepare_backend(cfg.backend, cfg.ray_address or None)
     t0 = time.perf_counter()
     evaluate = make_evaluator(cfg, args.out, progress=not args.no_progress)
@@ -128,7 +134,8 @@ def run(args: argparse.Namespace) -> int:
     if args.export:
         src = args.export_from or Path(args.out) / "best.pt"
         print(f"exported: {export_network(src, args.export, make(cfg.game), args.play_defaults)} (from {src})")
+    trained = sum(1 for row in rows if row.get("iteration", 0) > 0)  # not the initial network's row (iteration 0)
     print(
-        f"{len(rows)} iterations in {wall:.1f} s; best network: az:{Path(args.out) / 'best.pt'},sims={cfg.eval.sims or cfg.mcts.sims}"
+        f"{trained} iteration{'s' if trained != 1 else ''} in {wall:.1f} s; best network: az:{Path(args.out) / 'best.pt'},sims={cfg.eval.sims or cfg.mcts.sims}"
     )
     return 0

@@ -24,8 +24,10 @@ from selfplay.arena.evaluate import ArenaEvaluator
 from selfplay.commands.gamearg import add_game_argument, name_only_game_type
 from training import checkpoints, config, dqn, pg
 from training.dqn import DQNConfig
+from training.dqn.config import check_resumable as dqn_resumable
 from training.pg import PGConfig
-from training.run import RunFolder
+from training.pg.config import check_resumable as pg_resumable
+from training.run import RunFolder, check_more_to_do, check_writable
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -66,7 +68,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         add_game_argument(p, type=name_only_game_type(learner), what="game (default: the config's, else tictactoe)")
         p.add_argument("--out", required=True, help="run folder, e.g. runs/" + learner + "-ttt")
         p.add_argument("--config", default=None, help=f"TOML config (default configs/{learner}-GAME.toml)")
-        p.add_argument("--hidden", type=lambda s: [int(x) for x in s.split(",")], help="hidden widths, e.g. 128,128")
+        p.add_argument("--hidden", type=config.widths, help="hidden widths, e.g. 128,128")
         p.add_argument(
             "--eval-opponents", type=lambda s: [x for x in s.split(";") if x],
             help=f"{docs['eval_opponents']}, ';'-separated",
@@ -123,9 +125,15 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     RunFolder(out).check(args.resume)  # before anything is written
+    if args.db:
+        check_writable(args.db, "--db")
     cfg = build_config(args)
     kind = args.learner
-    start = int(checkpoints.load(out / "latest.pt", kind=kind, game=cfg.game)["step"]) if args.resume else 0
+    latest = checkpoints.load(out / "latest.pt", kind=kind, game=cfg.game) if args.resume else None
+    start = int(latest["step"]) if latest is not None else 0
+    if latest is not None:
+        (dqn_resumable if kind == "dqn" else pg_resumable)(latest["config"], cfg)  # a config clash is said first
+        check_more_to_do(out, start, cfg.games, "--games", "games")
     bar = tqdm(total=cfg.games, initial=min(start, cfg.games), disable=args.no_progress, unit="game", smoothing=0.05)
 
     def progress(n: int, row: dict | None) -> None:

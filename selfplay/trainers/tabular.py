@@ -10,7 +10,10 @@ is refused before any method trains (choose another --out).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import shutil
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +21,7 @@ from games import Game
 from selfplay.agents import make_agent
 from selfplay.commands.gamearg import add_game_argument
 from training import config
-from training.run import RunFolder
+from training.run import RunFolder, check_writable
 from training.tabular.learn import METHODS, TabularConfig, config_dict, train
 from training.tabular.plots import plot_curves
 from training.tabular.table import save_table
@@ -94,49 +97,82 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/tabular-{game.name}")
     folders = {cfg.method: RunFolder(out / cfg.method, marker="table.npz") for cfg in configs}
     for folder in folders.values():  # refuse before any method trains or writes
-        folder.check(resume=False)
+        folder.check(resume=False, resumable=False)
+    check_writable(args.plot or out / "curves.png", "--plot", make_parents=True)
     opponent_spec = configs[0].opponent
     opponent = opponent_policy(opponent_spec, game, configs[0].seed)
     curves = {}
     bar = tqdm(total=sum(c.games for c in configs), disable=args.no_progress, unit="game")
     for cfg in configs:
-        folder = folders[cfg.method].open(resume=False)
-        folder.write_config(config.to_toml(config_dict(cfg)))
-        bar.set_description(cfg.method)
-
-        def progress(n: int, row: dict | None) -> None:
-            bar.update(n)
-            if row:
-                bar.set_postfix(optimal=f"{row['optimal_fraction']:.3f}", vs_random=f"{row['random_win']:.3f}")
-
-        def snapshot(games_done: int, space: Any, q: Any, folder: Any = folder, cfg: Any = cfg) -> None:
-            folder.checkpoints.mkdir(exist_ok=True)
-            meta = {"method": cfg.method, "config": config_dict(cfg), "games": games_done, "opponent": opponent_spec}
-            save_table(folder.checkpoints / f"table-{games_done:08d}.npz", space, q, meta)
-
-        t0 = time.perf_counter()
-        result = train(
-            game,
-            cfg,
-            opponent=None if isinstance(opponent, str) else opponent,
-            metrics_path=folder.metrics,
-            progress=progress,
-            max_states=args.max_states,
-            snapshot=snapshot,
-        )
-        wall = time.perf_counter() - t0
-        last = result.curve[-1]
-        meta = {"method": cfg.method, "config": config_dict(cfg), "final": last, "opponent": opponent_spec}
-        table = save_table(folder.marker, result.space, result.q, meta)
+        with _removed_on_error(folders[cfg.method].path):
+            result = _train_method(args, game, cfg, folders[cfg.method], opponent, opponent_spec, bar)
         curves[cfg.method] = result.curve
-        tqdm.write(
-            f"{cfg.method:<9} {cfg.games} games vs {opponent_spec} in {wall:.1f} s ({cfg.games / wall:,.0f} games/s): "
-            f"optimal {last['optimal_fraction']:.3f}; vs random W/D/L {last['random_win']:.3f}/{last['random_draw']:.3f}/"
-            f"{last['random_loss']:.3f}; vs minimax W/D/L {last['minimax_win']:.3f}/{last['minimax_draw']:.3f}/"
-            f"{last['minimax_loss']:.3f}  -> tabular:{table}"
-        )
     bar.close()
     title = f"{game.name}, tabular learners vs {opponent_spec}"
     plot = plot_curves(args.plot or out / "curves.png", curves, title, reference=result.reference)
     print(f"learning curves: {plot}")
     return 0
+
+
+@contextlib.contextmanager
+def _removed_on_error(path: Path) -> Iterator[None]:
+    """Remove what a method's run wrote to `path` (and the folders made for it) if the run fails with an error.
+
+    A tabular run cannot be resumed, so a failed one is of no use, and it would block the next try at --out.
+    """
+    made = [p for p in (path, *path.parents) if not p.exists()]
+    before = {p.name for p in path.iterdir()} if path.is_dir() else set()
+    try:
+        yield
+    except Exception:
+        if path.is_dir():
+            for p in path.iterdir():
+                if p.name not in before:
+                    shutil.rmtree(p) if p.is_dir() else p.unlink()
+        for p in made:  # innermost first
+            with contextlib.suppress(OSError):
+                p.rmdir()
+        raise
+
+
+def _train_method(
+    args: argparse.Namespace, game: Game, cfg: Any, folder: RunFolder, opponent: Any, opponent_spec: str, bar: Any
+) -> Any:
+    """Train one method into its folder, write its table, print its line; the training result."""
+    from tqdm import tqdm
+
+    folder = folder.open(resume=False, resumable=False)
+    folder.write_config(config.to_toml(config_dict(cfg)))
+    bar.set_description(cfg.method)
+
+    def progress(n: int, row: dict | None) -> None:
+        bar.update(n)
+        if row:
+            bar.set_postfix(optimal=f"{row['optimal_fraction']:.3f}", vs_random=f"{row['random_win']:.3f}")
+
+    def snapshot(games_done: int, space: Any, q: Any, folder: Any = folder, cfg: Any = cfg) -> None:
+        folder.checkpoints.mkdir(exist_ok=True)
+        meta = {"method": cfg.method, "config": config_dict(cfg), "games": games_done, "opponent": opponent_spec}
+        save_table(folder.checkpoints / f"table-{games_done:08d}.npz", space, q, meta)
+
+    t0 = time.perf_counter()
+    result = train(
+        game,
+        cfg,
+        opponent=None if isinstance(opponent, str) else opponent,
+        metrics_path=folder.metrics,
+        progress=progress,
+        max_states=args.max_states,
+        snapshot=snapshot,
+    )
+    wall = time.perf_counter() - t0
+    last = result.curve[-1]
+    meta = {"method": cfg.method, "config": config_dict(cfg), "final": last, "opponent": opponent_spec}
+    table = save_table(folder.marker, result.space, result.q, meta)
+    tqdm.write(
+        f"{cfg.method:<9} {cfg.games} games vs {opponent_spec} in {wall:.1f} s ({cfg.games / wall:,.0f} games/s): "
+        f"optimal {last['optimal_fraction']:.3f}; vs random W/D/L {last['random_win']:.3f}/{last['random_draw']:.3f}/"
+        f"{last['random_loss']:.3f}; vs minimax W/D/L {last['minimax_win']:.3f}/{last['minimax_draw']:.3f}/"
+        f"{last['minimax_loss']:.3f}  -> tabular:{table}"
+    )
+    return result

@@ -27,13 +27,14 @@ from typing import Any
 from tqdm import tqdm
 
 from games import Game
+from games.agent import Number
 from games.spec import GameSpec
 from selfplay.arena.evaluate import ArenaEvaluator
 from selfplay.commands import arena
 from selfplay.commands.gamearg import add_game_argument
 from training import checkpoints, config
 from training.parallel import prepare_backend
-from training.run import RunFolder
+from training.run import RunFolder, check_more_to_do, check_writable
 from training.td import (
     KIND,
     TDConfig,
@@ -77,7 +78,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="TOML file of TDConfig fields (flags and --set override it), or a recipe of phases, distillation and "
         "export run as one resumable run (e.g. configs/td-backgammon-recipe.toml: the recipe of td:builtin)",
     )
-    p.add_argument("--hidden", type=lambda s: [int(x) for x in s.split(",")], help="hidden widths, e.g. 80 or 80,40")
+    p.add_argument("--hidden", type=config.widths, help="hidden widths, e.g. 80 or 80,40")
     p.add_argument(
         "--eval-opponents",
         type=lambda s: [x for x in s.split(";") if x],
@@ -133,7 +134,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _weights(text: str) -> list[float]:
     try:
-        return [float(x) for x in text.split(",")]
+        return [Number(float, low=0)(x) for x in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers such as 0.5,0.5, got {text!r}") from None
 
@@ -180,6 +181,9 @@ def run(args: argparse.Namespace) -> int:
     if (args.export_from or args.play_defaults) and not args.export:
         raise ValueError("--export-from and --play-defaults need --export PT")
     RunFolder(out).check(args.resume)  # before anything is written
+    for flag, path in (("--db", args.db), ("--export", args.export)):
+        if path:
+            check_writable(path, flag)
     cfg = TDConfig.from_dict(build_config(args))
     cfg.check()
     prepare_backend(cfg.backend, cfg.ray_address or None)
@@ -190,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"the run in {out} is for {game.name} with options {latest.get('game_options')}, "
                              f"not --game {args.game}")  # fmt: skip
         start = int(latest["step"])
+        check_more_to_do(out, start, cfg.games, "--games", "games", "exporting" if args.export else "")
     if args.init:
         start = int(checkpoints.load(args.init, kind=KIND, game=game.name)["step"])  # its fit: train's fork_network
     bar = tqdm(total=cfg.games, initial=min(start, cfg.games), disable=args.no_progress, unit="game", smoothing=0.05)
@@ -317,7 +322,9 @@ def register_distill(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--positions", type=int, default=20000, help="positions per round (default 20000)")
     p.add_argument("--rounds", type=int, default=1, help="rounds of fresh positions, each fitted (default 1)")
     p.add_argument("--epochs", type=int, default=3, help="passes over a round's positions (default 3)")
-    p.add_argument("--alpha", type=float, default=0.01, help="step size per position (default 0.01)")
+    p.add_argument(
+        "--alpha", type=Number(float, above=0).flag(), default=0.01, help="step size per position (default 0.01)"
+    )
     p.add_argument("--seed", type=int, default=0, help="self-play seed of the positions (default 0)")
     p.add_argument("--no-exact", action="store_true", help="no bear-off database values in the targets")
     p.add_argument("--fits", default=None, help="one round's positions fitted at each ALPHA:EPOCHS, e.g. 0.01:3,0.05:5")
@@ -326,7 +333,10 @@ def register_distill(sub: argparse._SubParsersAction) -> None:
         "--candidates", type=int, default=1, help="afterstates kept per self-play turn (the best K at 0-ply)"
     )
     p.add_argument(
-        "--within", type=float, default=0.0, help="with --candidates: only those within this equity of the best"
+        "--within",
+        type=Number(float, low=0).flag(),
+        default=0.0,
+        help="with --candidates: only those within this equity of the best",
     )
     p.add_argument(
         "--save-targets", default=None, help="with --fits: write the encoded positions and targets here (.npz)"
@@ -338,7 +348,10 @@ def register_distill(sub: argparse._SubParsersAction) -> None:
         "--load-targets", nargs="+", default=None, help="with --fits: fit these saved targets (.npz) instead"
     )
     p.add_argument(
-        "--holdout", type=float, default=0.05, help="with --fits: the share of positions kept out of the fit"
+        "--holdout",
+        type=Number(float, low=0, below=1).flag(),
+        default=0.05,
+        help="with --fits: the share of positions kept out of the fit",
     )
     p.add_argument("--centred", action="store_true", help="fit only the differences within each turn")
     p.add_argument(
@@ -364,6 +377,9 @@ def run_distill(args: argparse.Namespace) -> int:
         raise ValueError(
             "give --out FILE.pt, where the distilled network goes (or --targets-only --save-targets FILE.npz)"
         )
+    for flag, path in (("--out", args.out), ("--save-targets", args.save_targets)):
+        if path:
+            check_writable(path, flag)
     fits = parse_fits(args.fits) if args.fits else []
     if fits is None:
         raise ValueError(f"--fits {args.fits!r}: give ALPHA:EPOCHS pairs, comma-separated, e.g. 0.01:3,0.05:5")

@@ -320,7 +320,7 @@ def test_mcts_agent_spec_act_and_evaluate():
     assert info.top[0][0] == 0 and abs(info.value - 1.2) < 0.15  # payoff units (max_payoff = 2)
     with pytest.raises(AgentSpecError, match="no option"):
         make_agent("mcts:depth=3", TTT)
-    with pytest.raises(AgentSpecError, match="num_simulations"):
+    with pytest.raises(AgentSpecError, match=r"option sims='0' must be >= 1"):  # the option typed (issue 43)
         make_agent("mcts:sims=0", TTT)
 
 

@@ -24,9 +24,9 @@ def test_arena_prints_results_and_ratings(capsys, tmp_path):
     out = capsys.readouterr().out
     assert "1 pairings x 6 games" in out
     pairing, table = out.split("\n\n")
-    row = next(line for line in pairing.splitlines() if line.startswith("random"))
-    wins, draws, losses = (int(x[1:]) for x in row.split()[2:5])  # "+0 =3 -3"
-    assert wins == 0 and draws + losses == 6  # random never beats minimax
+    row = next(line for line in pairing.splitlines() if line.startswith("minimax"))  # pairings in canonical order
+    wins, draws, losses = (int(x[1:]) for x in row.split()[2:5])  # "+3 =3 -0"
+    assert losses == 0 and wins + draws == 6  # random never beats minimax
     best = table.splitlines()[1].split()
     assert best[0] == "minimax" and best[5].endswith("/0")  # rated first, W/D/L with no losses
 
@@ -72,16 +72,35 @@ def worker_pids(pid: int) -> list[int]:
     return [int(c) for c in path.read_text().split()] if path.exists() else []
 
 
+def ignores_sigint(pid: int) -> bool:
+    """Whether process `pid` ignores SIGINT (its SigIgn mask in /proc): a pool worker does once it is set up."""
+    from pathlib import Path
+
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    mask = next((line.split()[1] for line in status.splitlines() if line.startswith("SigIgn:")), "0")
+    return bool(int(mask, 16) & (1 << (2 - 1)))  # SIGINT is signal 2
+
+
+def workers_ready(pid: int) -> bool:
+    """At least two children, every one past its start-up (a child still starting does not ignore SIGINT yet)."""
+    children = worker_pids(pid)
+    return len(children) >= 2 and all(ignores_sigint(c) for c in children)
+
+
 def wait_until_playing(proc, db=None, guard_s: float = 300.0) -> None:
-    """Block until `proc`'s workers are playing: two children and a stored game (arena, `db`) or the
-    first `iter` line on stdout (training: iteration 0 is evaluated in the parent, then self-play starts)."""
+    """Block until `proc`'s workers are playing: its children all set up (ignoring SIGINT, as workers do) and a
+    stored game (arena, `db`) or the first `iter` line on stdout (training: iteration 0 is evaluated in the
+    parent, then self-play starts)."""
     import time
 
     deadline = time.monotonic() + guard_s  # a guard against a hung run, not a speed target
     if db is None:
         while not proc.stdout.readline().startswith("iter"):
             assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-    while len(worker_pids(proc.pid)) < 2 or (db is not None and stored_games(db) == 0):
+    while not workers_ready(proc.pid) or (db is not None and stored_games(db) == 0):
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
         time.sleep(0.05)
 

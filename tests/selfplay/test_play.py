@@ -404,4 +404,4 @@ def test_watching_a_whole_match_game_after_game():
     post = text.split(f"X ({td}) 1, O (pubeval) 2; game 3 begins")[1]
     assert f"X ({td}): double  (no double " in post and "O (pubeval): take" in post
     assert s.state.is_terminal() and s.state.score == (1, 6)
-    assert "game over: O (pubeval) wins (gammon, cube 2, 4 points); O wins the match 6-1" in text
+    assert "game over: O (pubeval) wins (gammon, cube 2, 4 points) and the match 6-1\n" in text  # issue 43.18

@@ -11,7 +11,15 @@ from pathlib import Path
 from typing import Any
 
 from games import Game, State
-from games.agent import Agent, AgentSpecError, Evaluation, check_options, cubeless_only, play_default_options
+from games.agent import (
+    Agent,
+    AgentSpecError,
+    Evaluation,
+    Number,
+    check_options,
+    cubeless_only,
+    play_default_options,
+)
 from mcts import MCTSConfig, search
 from training import checkpoints
 from training.alphazero.config import NetConfig
@@ -20,7 +28,10 @@ from training.alphazero.selfplay import fpu_options
 from training.threads import torch_threads
 
 KIND = "alphazero"
-OPTIONS: dict[str, type] = {"sims": int, "c": float, "reuse": int, "gumbel": int, "k": int}
+OPTIONS: dict[str, Any] = {
+    "sims": int, "c": Number(float, low=0), "reuse": Number(int, 0, 1), "gumbel": Number(int, 0, 1),
+    "k": int,  # sims and k: ranges checked by check_ranges
+}  # fmt: skip
 
 
 def agent_spec(path: Path, sims: int) -> str:
@@ -68,6 +79,7 @@ class AZAgent(Agent):
     """A trained network with PUCT search (`sims` > 0, most visited move) or alone (`sims=0`, its argmax)."""
 
     kind = "az"
+    option_types = OPTIONS  # defaults: the checkpoint's play_defaults and run config, so none are declared
 
     def __init__(
         self, game: Game, net: Any, sims: int, c_puct: float, reuse: bool = True, seed: int | None = None,
@@ -142,8 +154,19 @@ class AZAgent(Agent):
             p = self._priors(state)
             top = tuple(sorted(p.items(), key=lambda kv: (-kv[1], kv[0]))[:5])
             return Evaluation(float(values[0]) * self.game.max_payoff, top, unit="prior")
+        return self._evaluation(self._search(state))
+
+    def act_with_info(self, state: State) -> tuple[int, Evaluation | None]:
+        """One search: the action `act` would play and the evaluation of that same search."""
+        if self.config is None:
+            return self.act(state), self.evaluate(state)
         result = self._search(state)
-        best = result.top(5)
+        action = result.select_action(0.0, self.rng)
+        return action, self._evaluation(result, action)
+
+    def _evaluation(self, result: Any, chosen: int | None = None) -> Evaluation:
+        """The search's evaluation; `chosen` (the action played, where given) leads the actions it ties with."""
+        best = sorted(result.top(len(result.actions)), key=lambda t: (-t[1], t[0] != chosen))[:5]
         return Evaluation(
             result.value * self.game.max_payoff,
             tuple((a, n) for a, n, _ in best),

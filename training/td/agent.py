@@ -44,6 +44,7 @@ class TDAgent(TurnAgent):
     """Plays the afterstate of highest equity at its search depth (ply 0, 1 or 2, with a move filter); deterministic."""
 
     kind = "td"
+    option_types = SPEC_OPTIONS  # defaults: the checkpoint's play_defaults, so none are declared
 
     def __init__(
         self, net: TDNetwork, head: Head, ply: int = 0, top: int = 0, seed: int | None = None, cube: str = "janowski",

@@ -123,7 +123,9 @@ def test_arena_export_writes_matches_and_money_sessions_gnubg_imports(tmp_path, 
     lines = capsys.readouterr().out.splitlines()
     assert len(lines) == 3 and "2 money games" in lines[0] and "1-point match" in lines[1]
     money = (tmp_path / "x-001.mat").read_text()
-    assert " 0 point match" in money and " Game 2" in money and '; [Player 1 "random"]' in money
+    assert (
+        " 0 point match" in money and " Game 2" in money and '; [Player 1 "pubeval"]' in money
+    )  # pairings in canonical order
     out, back = _gnubg_reexport(tmp_path, tmp_path / "x-001.mat")
     # gnubg's own writer puts the board's value (cube x 1/2/3) on a Wins line, ignoring the Jacoby rule; ours
     # writes the points won (a gammon with the cube centred counts 1 under Jacoby): compare everything else
@@ -139,8 +141,10 @@ def test_export_refuses_what_it_cannot_write_in_one_line(tmp_path, capsys):
     capsys.readouterr()
     assert main(["arena", "export", "--mat", str(tmp_path / "x.mat"), "--db", str(db)]) == 2
     assert "has no backgammon games to export as .mat" in capsys.readouterr().err
-    assert main(["arena", "export", "--mat", str(tmp_path), "--db", str(db), "--game", "tictactoe"]) == 2
+    assert main(["arena", "export", "--mat", str(tmp_path / "y.mat"), "--db", str(db), "--game", "tictactoe"]) == 2
     assert "--mat exports backgammon" in capsys.readouterr().err
+    assert main(["arena", "export", "--mat", str(tmp_path), "--db", str(db)]) == 2  # checked before any work
+    assert "is a folder; give a file name" in capsys.readouterr().err
 
 
 GNUBG_SELF_PLAY = """set player 0 gnubg

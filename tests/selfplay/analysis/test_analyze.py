@@ -217,7 +217,8 @@ def test_backgammon_with_td_when_gnubg_is_absent(tmp_path, capsys):
     [
         ("", "is empty"),
         ("b2\nb2\n", "line 2: cannot read 'b2': b2 is taken"),
-        ("zz\n", "line 1: cannot read 'zz'"),
+        ("zz\n", "cannot tell the game of"),
+        ("# Event: x\nzz\n", "line 2: cannot read 'zz'"),
         ('[Event "x"]\n\n1. 11-19 *\n', "not a readable checkers record"),
         ("; start: 4HPwATDgc/ABMA\n  1. X 31: 8/5 6/5   0OvgATDgc/ABMA   (opening X3 O1)\n", "differs from the replay"),
         ("; start: 4HPwATDgc/ABMA\n  1. X 31: 8/2   4HPwATDgc/ABMA   (opening X3 O1)\n", "line 2: cannot read '8/2'"),
@@ -419,3 +420,85 @@ def test_a_saved_match_record_is_read_as_its_match_and_its_cube_decisions_scored
     )
     out = capsys.readouterr().out
     assert re.search(r"\b2\s+O\s+double\b", out) and re.search(r"\b3\s+X\s+drop\b", out)
+
+
+def test_item19_money_losses_and_error_rates_are_normalised_by_the_cube_value():
+    from games.backgammon import Backgammon
+    from games.backgammon.state import START_POSITION_ID
+    from games.spec import make_game
+    from selfplay.analysis.core import analyse
+    from selfplay.analysis.report import format_text
+
+    game = make_game("backgammon,cube=money")
+    # X owns the cube at 16 and is on roll: the same decision as at cube 1, every equity 16 times larger
+    start = game.from_position_id(START_POSITION_ID, player=0, cube_value=16, cube_owner=0)
+    assert start.cube_decision == "double"
+    actions = [start.legal_actions()[0]]  # roll (no double)
+    if start.action_to_string(actions[0]) != "roll":
+        actions = [next(a for a in start.legal_actions() if start.action_to_string(a) == "roll")]
+    actions.append(Backgammon.roll_outcome(6, 5))
+    a = analyse(game, start, actions, _CubeFake({"no double": 1.6, "double, take": 4.8, "double, drop": 16.0}))
+    (cube,) = [m for m in a.moves if m.move in ("roll", "double")]
+    assert cube.loss == pytest.approx(0.2) and cube.cube == 16  # 3.2 points at cube 16 is 0.2 normalised
+    x = a.summary()["players"][0]
+    assert x["error_rate_mp"] == pytest.approx(200.0)  # not 3,200 mp/move
+    assert "per cube value" in format_text(a)
+
+
+def _match_with_two_games():
+    from games.backgammon import Backgammon
+    from games.spec import make_game
+
+    game = make_game("backgammon,match=3")
+    state = start = game.initial_state()
+    actions = []
+    # game 1: X opens 3-1 (8/5 6/5), O doubles, X drops; game 2: X opens 3-1 again, O replies 6-5
+    steps = ([Backgammon.roll_outcome(3, 1, True)], "8/5 6/5", "double", "drop",
+             [Backgammon.roll_outcome(3, 1, True)], "8/5 6/5", "roll", [Backgammon.roll_outcome(6, 5)], "24/13")  # fmt: skip
+    for step in steps:
+        for a in state.parse_move(step) if isinstance(step, str) else step:
+            state = state.apply(a)
+            actions.append(a)
+    return game, start, actions
+
+
+def test_item19_a_match_is_analysed_in_match_winning_chance_with_a_break_between_games(tmp_path, capsys):
+    game, start, actions = _match_with_two_games()
+    path = tmp_path / "match.txt"
+    path.write_text(game.record_text(actions, start=start))
+    args = ["analyze", str(path), "--agent", "td:builtin,ply=0", "--luck-agent", "td:builtin,ply=0", "--no-progress"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "loss in match-winning chance" in out and "points per game" not in out
+    lines = out.splitlines()
+    at = lines.index("-- game 2 --")
+    assert lines[at - 1] == "result of game 1: O wins (X dropped the double, 1 point)"
+    assert re.search(r"\bX\s+31\s+8/5 6/5", lines[at + 1]) and "% match-winning chance/move" in out
+    assert main([*args, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["summary"]["unit"] == "match-winning chance"
+    assert [m["game_number"] for m in data["moves"]][:4] == [0, 0, 0, 1]
+    assert all(0.0 <= m["played"] <= 1.0 for m in data["moves"])  # match-winning chances
+
+
+def test_item11_analyze_reads_every_game_of_a_mat_file_and_says_when_it_cannot_tell_the_game(tmp_path, capsys):
+    from games.backgammon.mat import MatGame, mat_text
+
+    game, start, actions = _match_with_two_games()
+    pieces = game.split_games(start, actions)
+    tags = {"Player 1": "td:builtin", "Player 2": "gnubg:ply=0", "Rules": "backgammon,match=3"}
+    path = tmp_path / "match.mat"
+    path.write_text(mat_text([MatGame(s, a, 0) for s, a in pieces], ("td:builtin", "gnubg:ply=0"), 3, tags))
+    args = ["analyze", str(path), "--agent", "td:builtin,ply=0", "--luck-agent", "td:builtin,ply=0", "--no-progress"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert f"analysis of {path}, game 1: backgammon" in out and f"analysis of {path}, game 2: backgammon" in out
+    assert "result: O wins (X dropped the double, 1 point)" in out and "X (td:builtin): " in out
+    # gnubg's own header alone (no Rules comment) is enough to tell the match
+    path.write_text(path.read_text().replace('; [Rules "backgammon,match=3"]\n', ""))
+    assert main(args) == 0 and "game 2: backgammon" in capsys.readouterr().out
+    other = tmp_path / "notes.txt"
+    other.write_text("hello world\nthis is no game\n")
+    assert main(["analyze", str(other), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"cannot tell the game of {other}" in err and "tictactoe" not in err and "\n" not in err

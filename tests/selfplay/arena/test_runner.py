@@ -54,9 +54,10 @@ def test_resume_plays_only_the_missing_games(tmp_path, capsys):
         db,
         "--no-progress",
     ]
-    tasks = schedule(TTT, [("random", "minimax")], n_games=8, seed=0)
+    pairs = pairings(["random", "minimax"])  # canonical and sorted: [("minimax", "random")]
+    tasks = schedule(TTT, pairs, n_games=8, seed=0)
     # a killed run: only the first 3 games reached the database
-    key = run_key("run", "tictactoe", [("random", "minimax")], 0, "auto", None)
+    key = run_key("run", "tictactoe", pairs, 0, "auto", None)
     with Store(db) as store:
         for t, r in play_tasks(tasks[:3]):
             store.record(r, run=key, pairing=t.pairing, game_index=t.game_index)

@@ -38,9 +38,8 @@ def test_records_are_committed_within_the_interval(tmp_path):
     path = tmp_path / "a.sqlite"
     buffered = Store(path, commit_interval=3600)
     eager = Store(path, commit_interval=0)
-    r = play_game(GAME, (RandomAgent(0), RandomAgent(1)), seed=1)
-    buffered.record(r)
-    eager.record(r)
+    buffered.record(play_game(GAME, (RandomAgent(0), RandomAgent(1)), seed=1))
+    eager.record(play_game(GAME, (RandomAgent(0), RandomAgent(1)), seed=2))  # another game: one game is kept once
     reader = sqlite3.connect(path)
     assert reader.execute("SELECT COUNT(*) FROM games").fetchone()[0] == 1  # only the eager one so far
     buffered.flush()
@@ -132,12 +131,12 @@ def test_a_v2_database_is_migrated_to_v3_without_losing_a_game(tmp_path):
         (old,) = store.games()
         assert store.version == 2 and old.game_options is None and old.cube_value is None
     with Store(path) as store:  # opened for writing: migrated in place
-        assert store.version == SCHEMA_VERSION == 3
+        assert store.version == SCHEMA_VERSION >= 3
         (g,) = store.games(game="backgammon")
         assert (g.agents, g.payoffs, g.actions, g.seed, g.result) == (("pubeval", "random"), (2.0, -2.0), [2], 5, "1-0")
         assert g.game_options is None and g.final_score is None  # a v2 row was played with the default options
     conn = sqlite3.connect(path)
-    assert dict(conn.execute("SELECT key, value FROM meta"))["schema_version"] == "3"
+    assert dict(conn.execute("SELECT key, value FROM meta"))["schema_version"] == str(SCHEMA_VERSION)
 
 
 def test_an_older_reader_is_refused_by_a_v3_file_with_one_line(tmp_path):
@@ -149,7 +148,7 @@ def test_an_older_reader_is_refused_by_a_v3_file_with_one_line(tmp_path):
     saved = store_module.SCHEMA_VERSION
     store_module.SCHEMA_VERSION = 2
     try:
-        with pytest.raises(StoreError, match="has schema version 3; this selfplay reads up to 2"):
+        with pytest.raises(StoreError, match=f"has schema version {saved}; this selfplay reads up to 2"):
             Store(path)
     finally:
         store_module.SCHEMA_VERSION = saved

@@ -93,9 +93,10 @@ def test_time_limited_search_and_specs():
     both.act(state)
     assert both.depth_reached == 2
     for bad, problem in [
-        ("alphabeta:depth=x", "not a int"),
-        ("alphabeta:depth=0", "depth must be >= 1"),
-        ("alphabeta:time=-1", "time must be > 0"),
+        ("alphabeta:depth=x", "option depth='x' is not an int"),  # the option typed, in English (issue 43)
+        ("alphabeta:depth=0", "option depth='0' must be >= 1"),
+        ("alphabeta:time=-1", "option time='-1' must be > 0"),
+        ("alphabeta:time=nan", "option time='nan' is not a finite number"),
         ("alphabeta:width=3", "no option 'width'"),
         ("alphabeta:foo", "no positional argument"),
     ]:

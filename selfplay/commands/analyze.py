@@ -17,7 +17,7 @@ from selfplay.analysis import format_json, format_text, read_records, stored_rec
 from selfplay.analysis.plot import plot_analysis
 from selfplay.analysis.runner import analyse_record
 from selfplay.commands.gamearg import add_game_argument
-from training.run import atomic_write
+from training.run import atomic_write, check_writable
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -69,9 +69,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"{records[0].label}: the record has no moves to analyse")
     out = Path(args.out) if args.out else None
     plot = Path(args.plot) if args.plot else (out.with_suffix(".png") if out is not None else None)
-    for target in (t for t in (out, plot) if t is not None):
-        if target.is_dir() or not target.parent.is_dir():
-            raise ValueError(f"cannot write {target}: give a file in an existing folder")
+    for target, flag in ((out, "--out"), (plot, "--plot" if args.plot else "--out")):
+        if target is not None:
+            check_writable(target, flag)  # before the analysis, which may take minutes
     analyses = [analyse_record(r, args.agent, args.luck_agent, progress=not args.no_progress) for r in records]
     report = format_json(analyses) if args.json else "\n".join(format_text(a) for a in analyses)
     if out is not None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from games.agent import Number
 from selfplay.commands.gamearg import add_game_argument
 from selfplay.play import build_session, use_color
 
@@ -25,7 +26,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--hint-agent", metavar="SPEC", help="the agent that answers 'hint' (default: a fresh copy of the opponent)"
     )
     p.add_argument("--watch", nargs=2, metavar=("A", "B"), help="watch agent A (first) play agent B")
-    p.add_argument("--delay", type=float, default=None, help="seconds between moves in watch mode (default 0.5)")
+    p.add_argument(
+        "--delay",
+        type=Number(float, low=0).flag(),
+        default=None,
+        help="seconds between moves in watch mode (default 0.5)",
+    )
     p.add_argument("--manual-dice", action="store_true", help="type the dice yourself (e.g. to replay a real game)")
     p.add_argument("--no-color", action="store_true", help="plain text, no ANSI colours (NO_COLOR is respected too)")
     p.set_defaults(func=run)

@@ -147,6 +147,20 @@ def test_item13_unwritable_outputs_are_refused_before_the_work(read_only, tmp_pa
     assert cli([*argv, "--db", str(db)], capsys)[0] == 0
     status, err = cli(["arena", "export", "--db", str(db), "--pdn", str(read_only / "g.pdn")], capsys)
     assert status == 2 and "--pdn" in err and "cannot write" in err
+    record = tmp_path / "g.txt"
+    record.write_text(GameSpec.parse("tictactoe").make().record_text([4, 0, 8]))
+    for flag in ("--out", "--plot"):
+        status, err = cli(
+            ["analyze", str(record), "--agent", "random", flag, str(read_only / "r.txt"), "--no-progress"], capsys
+        )
+        assert status == 2 and flag in err and "cannot write" in err, err
+
+
+def test_item8_play_delay_is_a_checked_number(capsys):
+    """`play --delay` is a float flag like the others: nan, inf and negatives are refused in one line."""
+    for bad, message in (("nan", "is not a finite number"), ("-1", "must be >= 0")):
+        status, err = cli(["play", "--game", "tictactoe", "--watch", "random", "random", "--delay", bad], capsys)
+        assert status == 2 and f"argument --delay: '{bad}' {message}" in err and len(err.splitlines()) == 1, err
 
 
 def test_item15_a_bad_game_is_one_line_and_options_show_real_defaults(capsys):

@@ -7,6 +7,7 @@ import pytest
 
 import games
 from selfplay.cli import main
+from tests.arena_db import stored_games
 
 
 def test_games_lists_every_game_with_its_facts(capsys):
@@ -103,22 +104,6 @@ def wait_until_playing(proc, db=None, guard_s: float = 300.0) -> None:
     while not workers_ready(proc.pid) or (db is not None and stored_games(db) == 0):
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
         time.sleep(0.05)
-
-
-def stored_games(db) -> int:
-    """Games in an arena database that may not exist yet (0 then)."""
-    import sqlite3
-
-    if not db.exists():
-        return 0
-    try:
-        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
-        try:
-            return con.execute("SELECT count(*) FROM games").fetchone()[0]
-        finally:
-            con.close()
-    except sqlite3.Error:  # the schema is not written yet
-        return 0
 
 
 @pytest.mark.parametrize(

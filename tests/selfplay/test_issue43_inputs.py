@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import sqlite3
 import tempfile
 from pathlib import Path
 
@@ -12,6 +11,7 @@ import pytest
 from games.agent import AgentSpecError, Number, check_options
 from games.spec import GameSpec, options_text
 from selfplay.cli import main
+from tests.arena_db import stored_games
 from training.run import check_more_to_do
 
 
@@ -22,13 +22,6 @@ def cli(argv: list[str], capsys) -> tuple[int, str]:
     except SystemExit as e:
         status = int(e.code or 0)
     return status, capsys.readouterr().err
-
-
-def stored_games(db: Path) -> int:
-    if not db.is_file():
-        return 0
-    with sqlite3.connect(db) as conn:
-        return conn.execute("SELECT COUNT(*) FROM games").fetchone()[0]
 
 
 ARENA = ["arena", "--game", "tictactoe", "--games", "2", "--no-progress"]

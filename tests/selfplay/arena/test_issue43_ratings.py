@@ -13,6 +13,7 @@ from selfplay.arena.match import GameRecord
 from selfplay.arena.stats import HeadToHead
 from selfplay.arena.store import Store
 from selfplay.cli import main
+from tests.arena_db import stored_games
 
 PAYOFFS = {"1-0": (1.0, -1.0), "0-1": (-1.0, 1.0), "1/2-1/2": (0.0, 0.0)}
 
@@ -90,22 +91,6 @@ def test_issue43_3_the_rating_plot_has_one_panel_per_group(tmp_path, monkeypatch
     with Store(db, readonly=True) as store:  # and the real figure is written
         ratings.plot_history(store, "tictactoe", str(tmp_path / "p.png"), anchor="random")
     assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
-
-
-def stored_games(db) -> int:
-    """Games in an arena database that may not exist yet (0 then)."""
-    import sqlite3
-
-    if not db.exists():
-        return 0
-    try:
-        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
-        try:
-            return con.execute("SELECT count(*) FROM games").fetchone()[0]
-        finally:
-            con.close()
-    except sqlite3.Error:  # the schema is not written yet
-        return 0
 
 
 def test_issue43_16_the_header_reaches_a_redirected_file_before_an_interrupt(tmp_path):

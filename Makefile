@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	# torch first and pinned: this machine has the CPU wheel; unpinned torch is a multi-GB CUDA build.
 	# Ray (the ray extra) does not depend on torch, so the pinned CPU wheel satisfies everything.
 	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e '.[dev,ray]'
+	$(PY) -m pip install --quiet -e '.[dev,ray,web]'
 	touch $(STAMP)
 
 install: $(STAMP)

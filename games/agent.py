@@ -30,7 +30,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from games.base import Game, State
+from games.base import Afterstates, Game, State
 
 
 class AgentSpecError(ValueError):
@@ -123,6 +123,20 @@ class Agent:
     def evaluate_many(self, states: Sequence[State]) -> list[Evaluation | None]:
         """`evaluate` of each state; agents that batch (one engine call for all) override it."""
         return [self.evaluate(s) for s in states]
+
+    def afterstate_values(self, batch: Afterstates, players: np.ndarray) -> np.ndarray | None:
+        """The agent's static (0-ply) value of each row of an afterstate batch for the player who made it.
+
+        `players` [M] names each row's maker. Returns [M, 1 + 2m] (m = round(max_payoff)): the equity, then
+        P(payoff >= k) and P(payoff <= -k), k = 1..m, for that player, or [M, 1] (the equity alone) where the
+        agent has no such probabilities; None (the default) where it has no batched static values. Rollouts
+        (mcts/rollout.py) value every roll's plays with it in one call per batch.
+        """
+        return None
+
+    def plays_afterstate_values(self) -> bool:
+        """Whether every play the agent makes is the first afterstate of highest `afterstate_values` (0-ply greedy)."""
+        return False
 
     def reseed(self, seed: int) -> None:
         """Restart the agent's random stream from `seed` (the arena does this before every game)."""

@@ -140,6 +140,9 @@ class Game(ABC):
     has_move_priority: bool = False  # whether `move_priority` ranks actions (search orders by it only then)
     solvable: bool = False  # small enough for exhaustive minimax: every line searched to the end, no heuristic
     cube: CubeRules | None = None  # the doubling cube's rules; None for a game without the cube
+    # What a resignation may concede where it is worth points (backgammon: single, gammon, backgammon; see
+    # `resign_points`); () where resigning just loses the game.
+    resign_kinds: tuple[str, ...] = ()
 
     @property
     def options(self) -> dict[str, Any]:
@@ -186,10 +189,35 @@ class Game(ABC):
             lines.append(turn_start.turn_to_string(turn))
         return "\n".join(lines) + "\n"
 
+    def record_pieces_text(
+        self, pieces: Sequence[tuple[State, Sequence[int], dict[str, str]]], tags: dict[str, str] | None = None
+    ) -> str:
+        """A record of play in pieces, each (start, steps, its result tags): a match's games on either side of a
+        resignation (`resign_game`), which no step joins. One piece (the default's only form) is `record_text`."""
+        if len(pieces) != 1:
+            raise ValueError(f"a {self.name} record holds one piece of play, not {len(pieces)}")
+        start, actions, result = pieces[0]
+        return self.record_text(actions, start=start, tags={**(tags or {}), **result})
+
     def resignation_tags(self, state: State, resigner: int, note: str) -> dict[str, str]:
         """The record tags of a game that `resigner` resigned at `state` (`record_text` writes them as its result):
         by default `Result` is `note`, e.g. 'X (you) resigns; O (minimax) wins'. Games override the form."""
         return {"Result": note}
+
+    def resign_points(self, state: State, kind: str) -> int:
+        """The points a resignation of `kind` (one of `resign_kinds`) gives the opponent at `state`; ValueError in
+        a game whose resignations are worth no points (the default)."""
+        raise ValueError(f"{self.name} has no resignations worth points")
+
+    def resign_game(self, state: State, resigner: int, points: int) -> State | None:
+        """Where play goes on after `resigner` resigns the game being played at `state`, conceding `points`
+        (`resign_points`): in a match, the next game's opening with the score updated, or the match's end.
+
+        No action is played (a resignation is not in the action space, so action ids and stored records are
+        unchanged): a record of the match holds the games on either side as separate pieces. None (the
+        default) where the resignation ends the play: a single game, money play.
+        """
+        return None
 
     def parse_record(self, text: str) -> tuple[State, list[int], dict[str, str]]:
         """(start state, actions, tags) of a record as `record_text` writes it; one game only.
@@ -254,6 +282,14 @@ class Game(ABC):
     def opening_book(self) -> list[tuple[int, ...]]:
         """Action sequences the arena may start colour-swapped pairs from; [] when the game has none."""
         return []
+
+    def board_view(self, state: State) -> dict[str, Any]:
+        """The JSON-able picture of `state` for a web board (docs/web.md, "The board view"); `kind` picks the renderer."""
+        raise NotImplementedError(f"{self.name} declares no board view")
+
+    def action_squares(self, state: State, action: int) -> list[str | None] | None:
+        """[from, to] of `action` in `board_view`'s square ids (from None for a placement); None for a roll or cube action."""
+        raise NotImplementedError(f"{self.name} declares no board view")
 
     def observations(self, states: Sequence[State], player: int) -> np.ndarray:
         """Every state's observation seen by `player`, stacked: [N, *observation_shape] float32.

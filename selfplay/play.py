@@ -42,8 +42,9 @@ HELP = """commands:
   undo        take back the last full turn of each side
   save FILE   write the game so far to FILE
   (after the game: analyze, to score every move with a strong agent)
-  resign      give up this game (in a match: the match); backgammon: resign [gammon|backgammon],
-              the points it gives stated before you confirm
+  resign      give up this game; backgammon: resign [single|gammon|backgammon], the points
+              it gives stated before you confirm (in a match the score moves on, the next game begins)
+  resign match  concede the whole match
   quit        leave (also Ctrl-D / Ctrl-C)
   help        this text"""
 
@@ -51,15 +52,20 @@ HELP = """commands:
 def help_text(game: games.Game) -> str:
     """HELP for `game`: no cube commands without the doubling cube, no match or backgammon resignations where
     there are none (tic-tac-toe's help is the commands tic-tac-toe takes)."""
+    match = game.cube is not None and game.cube.match_length > 0
     lines = []
     for line in HELP.splitlines():
         if game.cube is None and "doubling cube" in line:
             continue
-        if line.lstrip().startswith("resign") and not hasattr(game, "resign_points"):
+        if line.startswith("  resign match") and not match:
+            continue
+        if line.startswith("  resign ") and not game.resign_kinds:  # resigning just loses: no kinds, no points
             lines.append("  resign      give up this game")
             continue
         if lines and lines[-1] == "  resign      give up this game" and line.startswith(" " * 14):
             continue  # the backgammon details of resign
+        if not match:
+            line = line.replace(" (in a match the score moves on, the next game begins)", "")
         lines.append(line)
     return "\n".join(lines)
 
@@ -114,6 +120,9 @@ class PlaySession:
         self.games_played = 0
         self.resigner: int | None = None  # the player who resigned the game just played
         self.resign_points = 0  # backgammon: the points that resignation gave the opponent
+        # A match's games before its last resigned game: (start, steps, result tags) each. No step joins a
+        # resigned game to the next (`Game.resign_game`), so the record holds the match in these pieces.
+        self.pieces: list[tuple[State, list[int], dict[str, str]]] = []
 
     # --- terminal ---------------------------------------------------------------------------
 
@@ -170,6 +179,7 @@ class PlaySession:
         self.result_note = ""
         self.resigner = None
         self.resign_points = 0
+        self.pieces = []
         self.board_fresh = False
         self.game_start = 0  # len(self.steps) where the current game of a match began
         try:
@@ -231,17 +241,24 @@ class PlaySession:
         self.say(f"session after {self.games_played} game{'s' if self.games_played != 1 else ''}: {shown}")
 
     def analyze(self) -> None:
-        """Analyse the game played (every move scored by the game's default analysis agent) and print the report."""
+        """Analyse the game played (every move scored by the game's default analysis agent) and print the report;
+        a match with resigned games, piece by piece (`pieces`)."""
 
         names = (self.seats[0].name, self.seats[1].name)
-        record = GameRecord(self.game, self.first_state, list(self.steps), self.resignation_tags(), "this game", names)
-        self.say("analysing the game ...")
-        try:
-            report = format_text(analyse_record(record, progress=False))
-        except (ValueError, OSError, RuntimeError) as e:
-            self.say(f"could not analyse the game: {str(e).splitlines()[0] if str(e) else type(e).__name__}")
-            return
-        self.say(report.rstrip())
+        pieces = [*self.pieces, (self.first_state, list(self.steps), self.resignation_tags())]
+        for k, (start, steps, tags) in enumerate(pieces, 1):
+            label = "this game" if len(pieces) == 1 else f"this match, part {k} of {len(pieces)}"
+            if not steps and len(pieces) > 1:
+                continue  # a match's game resigned before a move, or the opening after it: nothing to score
+            record = GameRecord(self.game, start, list(steps), tags, label, names)
+            what = "the game" if len(pieces) == 1 else label
+            self.say(f"analysing {what} ...")
+            try:
+                report = format_text(analyse_record(record, progress=False))
+            except (ValueError, OSError, RuntimeError) as e:
+                self.say(f"could not analyse {what}: {str(e).splitlines()[0] if str(e) else type(e).__name__}")
+                return
+            self.say(report.rstrip())
 
     def describe_result(self) -> str:
         """'X (minimax) wins' or 'draw', with the game's own words when they add something."""
@@ -416,35 +433,73 @@ class PlaySession:
         self.last_from = turn_start
 
     def resign(self, player: int, kind: str) -> bool:
-        """Resign for `player`: in a match, the match; in backgammon money or cubeless play a single game, a gammon
-        or a backgammon (`kind`, default single), its points stated and confirmed first. True if resigned."""
+        """Resign for `player`; True if that ends the play (the game, or a match).
+
+        Backgammon resigns a single game, a gammon or a backgammon (`kind`, default single), its points stated and
+        confirmed first; in a match the opponent scores them and the next game begins (`Game.resign_game`), or the
+        match ends when they reach its length. `resign match` concedes the whole match.
+        """
         seat, other = self.seats[player], self.seats[1 - player]
-        what = ""
         self.resign_points = 0
-        if self.state.cube is not None and self.state.cube.match_length:
-            what = " the match"
-        elif hasattr(self.game, "resign_points"):  # backgammon: what the resignation concedes, worth points
-            try:
-                points = self.game.resign_points(self.state, kind or "single")
-            except ValueError:
-                self.say(f"cannot resign {kind!r}: type resign (a single game), resign gammon or resign backgammon")
+        view = self.state.cube
+        match = view is not None and view.match_length > 0
+        if kind == "match":
+            if not match:
+                self.say("resign match is for a match; this is one game: type resign")
                 return False
-            pts = f"{points} point{'s' if points != 1 else ''}"
-            cube = self.state.cube
-            at = f" with the cube at {cube.value}" if cube is not None and cube.value > 1 else ""
-            conceded = {"single": "a single game", "gammon": "a gammon", "backgammon": "a backgammon"}[kind or "single"]
-            answer = self.ask(f"resign {conceded}{at}: {other.name} wins {pts}. resign? [y/N] ").lower()
-            if answer not in ("y", "yes"):
-                self.say("not resigned; the game goes on")
+            if self.ask(f"resign the match: {other.name} wins it. resign? [y/N] ").lower() not in ("y", "yes"):
+                self.say("not resigned; the match goes on")
                 return False
-            what = f" {conceded}"
-            self.resign_points = points
-            self.result_note = f"{seat.name} resigns{what}; {other.name} wins {pts}"
+            self.result_note = f"{seat.name} resigns the match; {other.name} wins"
             self.resigner = player
             return True
-        self.result_note = f"{seat.name} resigns{what}; {other.name} wins"
+        if not self.game.resign_kinds:  # resigning just loses the game
+            self.result_note = f"{seat.name} resigns; {other.name} wins"
+            self.resigner = player
+            return True
+        kind = kind or "single"
+        try:
+            points = self.game.resign_points(self.state, kind)
+            after = self.game.resign_game(self.state, player, points)  # in a match: the next game, or the end
+        except ValueError:
+            more = ", resign match" if match else ""
+            self.say(f"cannot resign {kind!r}: type resign (a single game), resign gammon or resign backgammon{more}")
+            return False
+        pts = f"{points} point{'s' if points != 1 else ''}"
+        at = f" with the cube at {view.value}" if view is not None and view.value > 1 else ""
+        conceded = {"single": "a single game", "gammon": "a gammon", "backgammon": "a backgammon"}[kind]
+        won = f"{other.name} wins {pts}"
+        if after is not None and after.is_terminal():  # the points reach the match length
+            score = after.cube.score if after.cube is not None else (0, 0)
+            won += f" and the match {score[1 - player]}-{score[player]}"
+        answer = self.ask(f"resign {conceded}{at}: {won}. resign? [y/N] ").lower()
+        if answer not in ("y", "yes"):
+            self.say("not resigned; the game goes on")
+            return False
+        note = f"{seat.name} resigns {conceded}; {won}"
+        if after is not None and not after.is_terminal():
+            self.next_game_after_resignation(after, self.game.resignation_tags(self.state, player, note), note)
+            return False  # the match goes on: the next game's opening roll
+        self.resign_points = points
+        self.result_note = note
         self.resigner = player
         return True
+
+    def next_game_after_resignation(self, opening: State, tags: dict[str, str], note: str) -> None:
+        """Go on with the match at `opening` (`Game.resign_game`): the resigned game becomes a piece of the record,
+        the next game starts afresh (no undo past a resignation), and the score is announced."""
+        self.pieces.append((self.first_state, list(self.steps), tags))
+        self.state = self.first_state = opening
+        self.steps, self.chance_at, self.rolled, self.turn_starts = [], [], [], []
+        self.last_turn, self.last_from = (), None
+        self.game_start = 0
+        self.board_fresh = False
+        cube = opening.cube
+        assert cube is not None  # a match's game: a game with the cube
+        names = [s.name for s in self.seats]
+        crawford = " — the Crawford game (no doubling)" if cube.crawford else ""
+        self.say(self._bold(f"{note}; match to {cube.match_length}: {names[0]} {cube.score[0]}, {names[1]} "
+                            f"{cube.score[1]}; game {cube.game_number + 1} begins{crawford}"))  # fmt: skip
 
     def resignation_tags(self) -> dict[str, str]:
         """The record tags of the game's result when it ended by resignation (`Game.resignation_tags`), else none."""
@@ -577,7 +632,7 @@ class PlaySession:
         tags = {"Event": "selfplay play", "Date": time.strftime("%Y.%m.%d")}
         for p, seat in enumerate(self.seats):
             tags[self.game.player_names[p].capitalize() if p < 2 else f"player {p}"] = seat.name
-        tags.update(self.resignation_tags())  # a resigned game's result
+        pieces = [*self.pieces, (self.first_state, self.steps, self.resignation_tags())]  # a resigned game's result
         path = Path(name)
         if path.is_dir():
             self.say(f"could not save to {name}: it is a folder; give a file name such as {path / 'game.txt'}")
@@ -589,7 +644,7 @@ class PlaySession:
                 self.say(f"not saved: {name} is kept as it was")
                 return False
         try:
-            atomic_write(path, self.game.record_text(self.steps, start=self.first_state, tags=tags))
+            atomic_write(path, self.game.record_pieces_text(pieces, tags))
         except OSError as e:
             self.say(f"could not save to {name}: {e.strerror or e}")
             return False

@@ -54,6 +54,8 @@ COMMANDS: list[str] = [
     "selfplay.commands.train",
     "selfplay.commands.plot",
     "selfplay.commands.analyze",
+    "selfplay.commands.rollout",
+    "selfplay.commands.serve",
 ]
 
 # One line per trainer module of `selfplay train` (a module may add several: td adds td and td-distill;
@@ -74,6 +76,7 @@ BENCHMARKS: list[str] = [
     "selfplay.bench.backgammon",
     "selfplay.bench.families",
     "selfplay.bench.move_error",
+    "selfplay.bench.gnubg_hint",
 ]
 
 

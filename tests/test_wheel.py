@@ -37,7 +37,7 @@ def test_wheel_installs_and_runs_in_a_fresh_venv(tmp_path):
         [
             py,
             "-c",
-            "import games, importlib.resources as r; print(games.__file__); print(len([*r.files('games.checkers').joinpath('data').iterdir(), *r.files('games.backgammon').joinpath('data').iterdir()])); print(r.files('selfplay.baselines').joinpath('data/pubeval_weights.tsv').is_file())",
+            "import games, importlib.resources as r; print(games.__file__); print(len([*r.files('games.checkers').joinpath('data').iterdir(), *r.files('games.backgammon').joinpath('data').iterdir()])); print(r.files('selfplay.baselines').joinpath('data/pubeval_weights.tsv').is_file()); print(r.files('selfplay.web').joinpath('static/index.html').is_file())",
         ],
         cwd=tmp_path,
         env=env,
@@ -45,3 +45,4 @@ def test_wheel_installs_and_runs_in_a_fresh_venv(tmp_path):
     ).split()
     assert where[0].startswith(str(site)), where  # imported from the wheel, not the checkout
     assert int(where[1]) >= 2 and where[2] == "True"  # the data files shipped (checkers ballots, MET, pubeval weights)
+    assert where[3] == "True"  # the page of `selfplay serve` (selfplay/web/static) shipped

@@ -80,7 +80,7 @@ def as_points(points: Sequence[int] | Mapping[int, int]) -> tuple[int, ...]:
     return tuple(board)
 
 
-def _afterstates(pos: tuple[int, ...], d1: int, d2: int) -> list[tuple[int, ...]]:
+def home_afterstates(pos: tuple[int, ...], d1: int, d2: int) -> list[tuple[int, ...]]:
     """The distinct home boards after each legal play of d1-d2 from `pos`, from the engine's `plays()`."""
     # The opponent's lone checker on its own 1-point (the mover's 24) never meets a home-board play.
     me = (MAX_CHECKERS - sum(pos), *pos, *(0,) * (25 - POINTS))
@@ -110,7 +110,7 @@ def build(max_checkers: int = MAX_CHECKERS) -> tuple[list[tuple[int, ...]], np.n
         if not any(pos):
             continue
         for d1, d2, weight in ROLLS:
-            best = min((mean[index[a]], index[a]) for a in _afterstates(pos, d1, d2))[1]
+            best = min((mean[index[a]], index[a]) for a in home_afterstates(pos, d1, d2))[1]
             dist[i, 1:] += weight / 36 * dist[best, :-1]
             mean[i] += weight / 36 * mean[best]
         mean[i] += 1.0
@@ -235,6 +235,7 @@ __all__ = [
     "count_positions",
     "database",
     "expected_rolls",
+    "home_afterstates",
     "in_database",
     "load",
     "position_index",

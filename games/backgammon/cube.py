@@ -202,38 +202,55 @@ class CubeBackgammon(Backgammon):
         """A plain-text record: the cubeless play lines, cube lines ('  7. O: double'), and in a match a line per game.
 
         A cube line carries gnubg's combined ID of the state it was decided in. "No double" (ROLL) is
-        not written: a play line right after a player's ROLL/DOUBLE decision says they rolled.
+        not written: a play line right after a player's ROLL/DOUBLE decision says they rolled. A game that
+        ended by resignation (`resignation_tags`' `Result`) ends with its result line.
         """
-        state = start if start is not None else self.initial_state()
         tags = dict(tags or {})
-        resigned = tags.pop("Result", None)  # a game that ended by resignation (`resignation_tags`): its last line
+        resigned = tags.pop("Result", None)
+        state = start if start is not None else self.initial_state()
+        return self.record_pieces_text([(state, actions, {"Result": resigned} if resigned else {})], tags)
+
+    def record_pieces_text(
+        self, pieces: Sequence[tuple[State, Sequence[int], dict[str, str]]], tags: dict[str, str] | None = None
+    ) -> str:
+        """The record of a match in pieces (`resign_game`): each (start, steps, result tags), one record text.
+
+        Each piece but the last ends with a game resigned (its `Result` tag is that game's result line) and
+        the next starts at the next game's opening: its '; game N: X a, O b' line, which a reader checks
+        against `resign_game`, follows the result line. The moves are numbered on across the pieces.
+        """
+        tags = dict(tags or {})
         lines = [self.record_header()] + [f"; {k}: {v}" for k, v in tags.items()]
-        lines.append(f"; start: {_record_start_text(state)}")
+        lines.append(f"; start: {_record_start_text(pieces[0][0])}")
         n = 0
-        for game_start, steps in split_games(state, actions):
-            if self.match_length:
-                lines.append(f"; game {game_start.game_number + 1}: {_score_text(game_start)}")
-            roll = ""
-            node = game_start
-            for turn_start, turn in split_turns(game_start, steps):
-                node = apply_all(turn_start, turn)
-                if turn_start.is_chance():
-                    roll = turn_start.turn_to_string(turn)
-                    continue
-                if turn_start.cube_decision is not None:
-                    if turn != (ROLL,):
-                        n += 1
-                        who = LETTERS[turn_start.current_player]
-                        word = turn_start.turn_to_string(turn)
-                        lines.append(f"{n:>3}. {who}: {word:<31} {turn_start.gnubg_id()}")
-                    continue
-                n += 1
-                lines.append(record_play_line(n, turn_start, turn, roll))
+        for k, (start, actions, result) in enumerate(pieces):
+            resigned = result.get("Result")
+            if k + 1 < len(pieces) and not resigned:
+                raise ValueError(f"piece {k + 1} of the record is followed by another, yet no game of it was resigned")
+            for game_start, steps in split_games(start, actions):
+                if self.match_length:
+                    lines.append(f"; game {game_start.game_number + 1}: {_score_text(game_start)}")
                 roll = ""
-            if node.game_result is not None and (node.is_terminal() or node.game_number != game_start.game_number):
-                lines.append(f"; result: {node.result_text() or _game_result_text(node.game_result, self.jacoby)}")
-            elif resigned:
-                lines.append(f"; result: {resigned}")  # the unfinished (last) game was resigned
+                node = game_start
+                for turn_start, turn in split_turns(game_start, steps):
+                    node = apply_all(turn_start, turn)
+                    if turn_start.is_chance():
+                        roll = turn_start.turn_to_string(turn)
+                        continue
+                    if turn_start.cube_decision is not None:
+                        if turn != (ROLL,):
+                            n += 1
+                            who = LETTERS[turn_start.current_player]
+                            word = turn_start.turn_to_string(turn)
+                            lines.append(f"{n:>3}. {who}: {word:<31} {turn_start.gnubg_id()}")
+                        continue
+                    n += 1
+                    lines.append(record_play_line(n, turn_start, turn, roll))
+                    roll = ""
+                if node.game_result is not None and (node.is_terminal() or node.game_number != game_start.game_number):
+                    lines.append(f"; result: {node.result_text() or _game_result_text(node.game_result, self.jacoby)}")
+                elif resigned:
+                    lines.append(f"; result: {resigned}")  # the unfinished (last) game of the piece was resigned
         return "\n".join(lines) + "\n"
 
     def parse_records(self, text: str) -> list[tuple[State, list[int], dict[str, str]]]:
@@ -241,12 +258,17 @@ class CubeBackgammon(Backgammon):
 
         The header must name this game's options; play lines are read as in the cubeless record, cube
         lines by their word (their ID is checked against the replay), and a ROLL is put in where a play
-        follows a player's ROLL/DOUBLE decision.
+        follows a player's ROLL/DOUBLE decision. A match with a game resigned in it (`record_pieces_text`)
+        is several pieces: a result line that no play or drop explains, then the next game's line, whose
+        score says who resigned for how many points; the next piece starts at `resign_game`'s opening.
         """
         tags: dict[str, str] = {}
+        pieces: list[tuple[State, list[int], dict[str, str]]] = []
         start: CubeState | None = None
         state: CubeState | None = None
+        game_start: CubeState | None = None  # the state at the current game's start: has the game ended since?
         actions: list[int] = []
+        result: str | None = None  # the result line of a game no step ended (a resignation), until a step follows
         header = self.record_header()
         for lineno, raw in enumerate(text.splitlines(), 1):
             line = raw.strip()
@@ -261,17 +283,22 @@ class CubeBackgammon(Backgammon):
                 key, sep, value = line[1:].strip().partition(":")
                 key, value = key.strip(), value.strip()
                 if key == "start" and start is None:
-                    start = state = self._read_record_start(value, where)
+                    start = state = game_start = self._read_record_start(value, where)
                 elif key.startswith("game ") and state is not None:
+                    if result is not None and not _ended_since(state, game_start):  # the game before was resigned
+                        pieces.append((start, actions, {**tags, "Result": result}))
+                        start = state = self._read_resignation(state, value, result, where)
+                        actions, result = [], None
                     self._check_game_line(state, key, value, where)
-                elif key == "result" and state is not None and not _game_over(state):
-                    tags["Result"] = value  # a game that ended by resignation: the result line is its only result
+                    game_start = state
+                elif key == "result" and state is not None and not _ended_since(state, game_start):
+                    result = value  # a game that ended by resignation: the result line is its only result
                 elif sep and key and start is None:
                     tags[key] = value
                 continue
             if state is None:
                 raise NotationError(f"{where}: the record has no '; start: POSITION-ID' line before its moves")
-            tags.pop("Result", None)  # a result line before more moves is no result of the record's end
+            result = None  # a result line before more moves is no result of the game
             cube = _CUBE_LINE.match(line)
             if cube is not None:
                 state = self._replay_cube_line(state, cube, actions, where)
@@ -285,7 +312,45 @@ class CubeBackgammon(Backgammon):
             state = self._replay_play_line(state, m, actions, where)
         if start is None:
             raise NotationError("not a selfplay backgammon record: no '; start:' line")
-        return [(start, actions, tags)]
+        pieces.append((start, actions, {**tags, "Result": result} if result is not None else dict(tags)))
+        return pieces
+
+    def _read_resignation(self, state: CubeState, score_text: str, result: str, where: str) -> CubeState:
+        """The next game's opening after the game at `state` was resigned: who resigned and for how many points
+        from the score the next game's line names (the score of the game resigned plus the points conceded)."""
+        m = re.match(r"^X (\d+), O (\d+)(, Crawford)?$", score_text)
+        gained = None if m is None else (int(m.group(1)) - state.score[0], int(m.group(2)) - state.score[1])
+        if gained is None or min(gained) != 0 or max(gained) <= 0:
+            raise NotationError(
+                f"{where}: after the resigned game ({result}) the score {score_text!r} does not add one side's"
+                f" points to {_score_text(state)}"
+            )
+        winner = 0 if gained[0] else 1
+        try:
+            return self.resign_game(state, 1 - winner, gained[winner])
+        except ValueError as e:
+            raise NotationError(f"{where}: the resigned game ({result}) cannot give that score: {e}") from None
+
+    def resign_game(self, state: State, resigner: int, points: int) -> CubeState | None:
+        """A match: the state after `resigner` resigns the game at `state`, conceding `points` (`resign_points`:
+        the cube's value x 1, 2 or 3): the next game's opening, its `game_result` of kind 'resign', the score
+        updated and the Crawford rule applied as after any game (`_end_game`); or the match's end, the
+        points taking the winner to the match length. Money play: None (the resignation ends the game)."""
+        if not self.match_length:
+            return None
+        if not isinstance(state, CubeState) or state.game is not self:
+            raise ValueError(f"not a state of this match: {state!r}")
+        if state.is_terminal():
+            raise ValueError(f"the match is over ({state.result_text()}): there is no game to resign")
+        if resigner not in (0, 1):
+            raise ValueError(f"the resigner is player 0 or 1, not {resigner!r}")
+        allowed = sorted({self.resign_points(state, kind) for kind in self.resign_kinds})
+        if points not in allowed:
+            shown = ", ".join(str(p) for p in allowed)
+            raise ValueError(
+                f"a resignation with the cube at {state.cube_value} concedes {shown} points, not {points!r}"
+            )
+        return state._end_game(state, 1 - resigner, points, "resign")
 
     def _read_record_start(self, text: str, where: str) -> CubeState:
         if text == START_POSITION_ID:
@@ -470,11 +535,10 @@ class CubeBackgammon(Backgammon):
                 return self.from_ids(pid.strip(), mid.strip())
             except ValueError as e:
                 raise NotationError(f"cannot read backgammon position {text!r}: {e}") from None
-        base = super().parse_position(text)
-        try:
-            return self._cube_position(base, 1, None, (0, 0), False, False)
-        except ValueError as e:
-            raise NotationError(f"cannot read backgammon position {text!r}: {e}") from None
+        # The cubeless reader calls this game's from_position_id, which already gives the cube game's state with
+        # the cube centred (at the on-roll decision where the player may double): wrapping it again would drop
+        # that decision (roll/double legal, but `cube.decision` None).
+        return super().parse_position(text)
 
 
 def _cube_state(
@@ -792,6 +856,8 @@ class CubeState(BackgammonState):
             # doubler is, and the turn is the dropper's
             if self.game_result.kind == "drop":
                 state, on_roll, decides = GAME_DROP, turn, 1 - turn
+            elif self.game_result.kind == "resign":  # the match ended by a resignation (`resign_game`)
+                state, on_roll, decides = GAME_RESIGNED, 1 - turn, 1 - turn
             else:
                 state, on_roll, decides = GAME_OVER, 1 - turn, 1 - turn
         elif turn < 0:
@@ -884,9 +950,9 @@ def _record_start_text(state: CubeState) -> str:
 _CUBE_LINE = re.compile(r"^(\d+)\.\s+([XO]):\s+(double|take|drop|beaver)\s+([A-Za-z0-9+/]{14}:[A-Za-z0-9+/]{12})$")
 
 
-def _game_over(state: CubeState) -> bool:
-    """Whether the replay is at a game's end: the end of the match, or the opening of the game after one."""
-    return state.is_terminal() or (state.game_result is not None and state.is_chance() and state.turn < 0)
+def _ended_since(state: CubeState, game_start: CubeState | None) -> bool:
+    """Whether the game begun at `game_start` has ended by `state`: the match is over or the next game is on."""
+    return state.is_terminal() or (game_start is not None and state.game_number != game_start.game_number)
 
 
 def _game_result_text(result: GameResult, jacoby: bool) -> str:
@@ -895,6 +961,10 @@ def _game_result_text(result: GameResult, jacoby: bool) -> str:
     pts = f"{v} point{'s' if v != 1 else ''}"
     if result.kind == "drop":
         return f"{LETTERS[w]} wins ({LETTERS[1 - w]} dropped the double, {pts})"
+    if result.kind == "resign":  # `resign_game`: no step ended the game; the points say what was conceded
+        level = {2: " a gammon", 3: " a backgammon"}.get(v // max(1, result.cube_value), "")
+        cube = f", cube {result.cube_value}" if result.cube_value > 1 else ""
+        return f"{LETTERS[w]} wins ({LETTERS[1 - w]} resigned{level}{cube}, {pts})"
     how = result.kind if result.kind != "single" else "single game"
     cube = f", cube {result.cube_value}" if result.cube_value > 1 else ""
     if jacoby and result.cube_value == 1 and result.kind != "single":

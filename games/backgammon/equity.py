@@ -1,8 +1,12 @@
 """Cube decisions from cubeless probabilities: Janowski's money formulas and match equity tables.
 
-Pure arithmetic, no engine: every function takes the five cubeless probabilities of the player
-*on roll* (`Probabilities`: win, win a gammon or more, win a backgammon, lose a gammon or more,
-lose a backgammon, gnubg's output convention) and the cube, and returns equities or decisions.
+Pure arithmetic: every function takes the five cubeless probabilities of the player *on roll*
+(`Probabilities`: win, win a gammon or more, win a backgammon, lose a gammon or more, lose a
+backgammon, gnubg's output convention) and the cube, and returns equities or decisions; the one
+exception is the two-sided bear-off (both sides home with at most 6 checkers), where `analyse`
+reads exact values from games/backgammon/bearoff2.py as gnubg reads its gnubg_ts0.bd: exact cubeful
+money equities in money play (`exact_money_cube`), and in a match the exact P(win) with the cube
+efficiency the exact money values imply, capped at 0.6 (`exact_match_cube`, gnubg's CLASS_BEAROFF2).
 
 Money play (Rick Janowski, "Take-Points in Money Games", 1993; the formulas gnubg implements,
 eval.c `getMoneyPoints`/`Cl2CfMoney`): with W, L the average cubeless value of the games the
@@ -11,7 +15,8 @@ piecewise-linear equity through the live take point (L−½)/(W+L+½) and cash p
 (L+1)/(W+L+½); the cubeful equity is x·live + (1−x)·dead, x the cube efficiency. Published
 efficiencies (gnubg 1.07, eval.c `EvalEfficiency`): 0.68 in contact and crashed positions; in a
 race 0.55 + 0.00125·(pips of the player on roll), kept inside [0.6, 0.7] — a long race is *more*
-efficient than the 0.6 of a short one, where the last rolls leave no time to redouble; a
+efficient than the 0.6 of a short one, where the last rolls leave no time to redouble; 0.6 once
+both sides are bearing off (every checker home: gnubg's one-sided bear-off class, rOSCubeX); a
 last-roll position is x = 0 (a dead cube). With x = 0 and no gammons the take point is 25 %
 and the double point 50 %, the textbook last-roll figures.
 
@@ -24,8 +29,9 @@ cube and a live cube whose take and cash points come, level by level from the hi
 cube down, from the table (gnubg's `GetPoints` method); a centred cube whose first double would
 end all doubling (2-away/2-away) is valued dead, as gnubg does. Dead cubes: nobody doubles when winning
 the current cube already wins the match; the Crawford game has no cube; post-Crawford the
-trailer doubles at once (an automatic double: the cube is worthless to the 1-away leader), and
-the leader's take or free drop comes from the table.
+trailer doubles at once (an automatic double: the cube is worthless to the 1-away leader) unless
+it is too good to double (the leader would drop, and playing on for the gammon is worth more than
+the drop's point), and the leader's take or free drop comes from the table.
 """
 
 from __future__ import annotations
@@ -36,10 +42,14 @@ from dataclasses import dataclass
 from functools import cache, lru_cache
 from importlib import resources
 
+from games.backgammon import bearoff2
+
 CONTACT_X = 0.68  # gnubg eval.c rContactX (and rCrashedX)
 RACE_MIN_X, RACE_MAX_X = 0.6, 0.7  # gnubg eval.c rRaceMin, rRaceMax
 RACE_BASE_X, RACE_PER_PIP_X = 0.55, 0.00125  # gnubg eval.c rRaceCoefficientX, rRaceFactorX
+BEAROFF_X = 0.6  # gnubg eval.c rOSCubeX (one-sided bear-off) and rTSCubeX (two-sided, match play's ceiling)
 MET_FILE = "data/met-kazaross-xg2.json"
+TIE = 1e-9  # equities closer than this are equal (sums of many roll-weighted terms round differently)
 
 NO_DOUBLE, DOUBLE_TAKE, DOUBLE_DROP, DOUBLE_BEAVER = "no double", "double, take", "double, drop", "double, beaver"
 
@@ -192,12 +202,18 @@ class CubeAnalysis:
     units: str
     beaver: bool = False  # the taker's right reply is a beaver
     may_double: bool = True  # False: the cube is dead for the player (doubling can gain nothing)
-    auto_double: bool = False  # post-Crawford trailer: double at once whatever the equities
+    auto_double: bool = False  # post-Crawford trailer: double at once unless too good to double
 
     @property
     def should_double(self) -> bool:
         """Whether doubling beats not doubling, against the opponent's best reply."""
-        return self.may_double and (self.auto_double or min(self.take, self.drop) >= self.no_double)
+        # The post-Crawford trailer loses nothing by doubling (the 1-away leader's cube is dead), so it
+        # doubles even where Janowski prices its own cube higher than the take; but a double that the
+        # leader drops is still wrong when playing on wins more (the gammon wins what the drop gives away).
+        # Ties double, as gnubg's do (a sure single win is worth the drop's MWC, to rounding).
+        if self.auto_double and not (self.too_good and self.no_double > self.drop + TIE):
+            return self.may_double
+        return self.may_double and min(self.take, self.drop) >= self.no_double
 
     @property
     def should_take(self) -> bool:
@@ -403,14 +419,23 @@ def match_points(
 
 
 def match_cube(
-    probs: Probabilities, score: MatchScore, cube: int, owner: str, x: float, met: MatchEquityTable | None = None
+    probs: Probabilities,
+    score: MatchScore,
+    cube: int,
+    owner: str,
+    x: float,
+    met: MatchEquityTable | None = None,
+    x_take: float | None = None,
 ) -> CubeAnalysis:
-    """The match cube decision of the player on roll, in MWC (dead-cube rules in the module docstring)."""
+    """The match cube decision of the player on roll, in MWC (dead-cube rules in the module docstring).
+
+    `x_take`: the cube efficiency after a take, where it differs from `x` (the two-sided bear-off's).
+    """
     met = met or MatchEquityTable.load()
     if owner == "opponent":
         raise ValueError("the player on roll cannot double a cube the opponent owns")
     no_double = match_mwc(probs, score, cube, owner, x, met)
-    take = match_mwc(probs, score, 2 * cube, "opponent", x, met)
+    take = match_mwc(probs, score, 2 * cube, "opponent", x if x_take is None else x_take, met)
     drop = _outcome_mwc(met, score, cube)
     useful = can_double(score, cube)
     auto = useful and score.post_crawford and score.opp_away == 1
@@ -430,6 +455,71 @@ def equity_to_mwc(equity: float, score: MatchScore, cube: int, met: MatchEquityT
     met = met or MatchEquityTable.load()
     win, lose = _outcome_mwc(met, score, cube), _outcome_mwc(met, score, -cube)
     return lose + (equity + 1.0) / 2.0 * (win - lose)
+
+
+# -- exact two-sided bear-off cube values (games/backgammon/bearoff2.py: both sides home, <= 6 checkers) --
+
+
+@dataclass(frozen=True)
+class BearoffEquities:
+    """Exact money equities per unit cube of the side on roll, before its cube decision and without doubling now."""
+
+    cubeless: float
+    centre: float
+    owned: float
+    opponent: float  # the opponent owns the cube
+
+    def cubeful(self, owner: str) -> float:
+        """The no-double equity with the cube 'centre', 'me' (owned) or 'opponent'."""
+        return {"centre": self.centre, "me": self.owned, "opponent": self.opponent}[owner]
+
+    @property
+    def probabilities(self) -> Probabilities:
+        """The exact cubeless probabilities: no gammons are left, so P(win) = (equity + 1) / 2."""
+        return Probabilities(min(1.0, max(0.0, (self.cubeless + 1.0) / 2.0)))
+
+
+def exact_money_cube(eq: BearoffEquities, cube: int, owner: str, beavers: bool = False) -> CubeAnalysis:
+    """The money cube decision from exact cubeful equities (gnubg's CFMONEY for its two-sided database), in points."""
+    if owner == "opponent":
+        raise ValueError("the player on roll cannot double a cube the opponent owns")
+    no_double = cube * eq.cubeful(owner)
+    take = 2 * cube * eq.opponent
+    beaver = beavers and take < 0.0  # the taker's equity after the take is positive: it beavers
+    if beaver:
+        take *= 2.0
+    return CubeAnalysis(no_double, take, float(cube), "points", beaver=beaver)
+
+
+def bearoff_efficiency(eq: BearoffEquities, owner: str) -> float:
+    """gnubg's match cube efficiency in a two-sided bear-off: the x that makes Janowski give the exact money value.
+
+    x = (exact cubeful − cubeless) / (fully live − cubeless) for the cube as `owner` holds it, kept in
+    [0, 0.6] (eval.c, CLASS_BEAROFF2 in match play); 0.6 where the live cube adds nothing.
+    """
+    live = money_equity(eq.probabilities, owner, 1.0)
+    if abs(live - eq.cubeless) <= 1e-4:
+        return BEAROFF_X
+    return min(BEAROFF_X, max(0.0, (eq.cubeful(owner) - eq.cubeless) / (live - eq.cubeless)))
+
+
+def exact_match_cube(
+    eq: BearoffEquities, score: MatchScore, cube: int, owner: str, met: MatchEquityTable | None = None
+) -> CubeAnalysis:
+    """The match cube decision in a two-sided bear-off: exact P(win), efficiencies from the exact money values."""
+    probs = eq.probabilities
+    x, x_take = bearoff_efficiency(eq, owner), bearoff_efficiency(eq, "opponent")
+    return match_cube(probs, score, cube, owner, x, met, x_take=x_take)
+
+
+def two_sided(own: tuple[int, ...], opp: tuple[int, ...]) -> bool:
+    """Whether both sides (26 counts, own frames) are home with 1..6 checkers: the exact two-sided database's range."""
+    return bearoff2.in_database(own, opp)
+
+
+def bearoff_equities(own: tuple[int, ...], opp: tuple[int, ...]) -> BearoffEquities:
+    """The exact two-sided values of `own` on roll against `opp` (built and cached on first use: seconds)."""
+    return BearoffEquities(*bearoff2.board_equities(own, opp))
 
 
 # -- positions and decisions (duck-typed on the engine's state facts; no engine import) -----------
@@ -471,10 +561,17 @@ def last_roll(own: tuple[int, ...], opp: tuple[int, ...]) -> bool:
     return no_contact(own, opp) and finishes_next_roll(opp)
 
 
+def bearing_off(own: tuple[int, ...], opp: tuple[int, ...]) -> bool:
+    """Whether both sides (own frames) have every checker home or off: gnubg's one-sided bear-off class."""
+    return not any(own[7:26]) and not any(opp[7:26])
+
+
 def position_efficiency(own: tuple[int, ...], opp: tuple[int, ...]) -> float:
-    """The cube efficiency x for the position with `own` on roll: 0 at the last roll, else gnubg's race/contact value."""
+    """The cube efficiency x with `own` on roll: 0 at the last roll; 0.6 bearing off; else gnubg's race/contact value."""
     if last_roll(own, opp):
         return 0.0
+    if bearing_off(own, opp):
+        return BEAROFF_X  # gnubg's rOSCubeX, not the race formula (which gives up to 0.6625 at 90 pips)
     return cube_efficiency(no_contact(own, opp), pips(own))
 
 
@@ -487,8 +584,15 @@ def match_score_of(state: object, player: int) -> MatchScore:
     return MatchScore(n - score[player], n - score[1 - player], crawford, post)
 
 
-def analyse(state: object, probs: Probabilities, x: float, met: MatchEquityTable | None = None) -> CubeAnalysis:
-    """The cube decision at a cube state for its player on roll (`state.turn`), from that player's probabilities."""
+def analyse(
+    state: object, probs: Probabilities, x: float, met: MatchEquityTable | None = None, exact: bool = True
+) -> CubeAnalysis:
+    """The cube decision at a cube state for its player on roll (`state.turn`), from that player's probabilities.
+
+    With `exact`, a two-sided bear-off (both sides home with <= 6 checkers) ignores `probs` and `x`
+    and takes the exact values, as gnubg does: money from the exact cubeful equities, a match from
+    the exact P(win) with the efficiencies they imply.
+    """
     roller = state.turn  # type: ignore[attr-defined]
     cube, owner = state.cube_value, state.cube_owner  # type: ignore[attr-defined]
     mine = "centre" if owner is None else "me" if owner == roller else "opponent"
@@ -496,9 +600,16 @@ def analyse(state: object, probs: Probabilities, x: float, met: MatchEquityTable
         mine = "centre" if owner is None else "me"  # the doubler's cube before the double
     if mine == "opponent":
         raise ValueError("the player on roll does not hold the cube here")
-    if state.match_length:  # type: ignore[attr-defined]
-        return match_cube(probs, match_score_of(state, roller), cube, mine, x, met)
+    own, opp = state.boards[roller], state.boards[1 - roller]  # type: ignore[attr-defined]
+    eq = bearoff_equities(own, opp) if exact and two_sided(own, opp) else None
     game = state.game  # type: ignore[attr-defined]
+    if state.match_length:  # type: ignore[attr-defined]
+        score = match_score_of(state, roller)
+        if eq is not None:
+            return exact_match_cube(eq, score, cube, mine, met)
+        return match_cube(probs, score, cube, mine, x, met)
+    if eq is not None:
+        return exact_money_cube(eq, cube, mine, beavers=game.beavers)
     return money_cube(probs, cube, mine, x, jacoby=game.jacoby, beavers=game.beavers)
 
 

@@ -10,11 +10,13 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from itertools import chain
+from typing import Any
 
 import numpy as np
 
 import games.backgammon.bearoff as bearoff
 import games.backgammon.plays as plays
+import games.backgammon.view as view
 from games.backgammon.features import in_contact
 from games.backgammon.matchid import decode_match_id
 from games.backgammon.state import (
@@ -51,6 +53,7 @@ class Backgammon(Game):
     max_game_length = 0
 
     player_names = ("X", "O")
+    resign_kinds = RESIGN_KINDS  # a resignation concedes a single game, a gammon or a backgammon (`resign_points`)
 
     def __init__(
         self,
@@ -131,6 +134,18 @@ class Backgammon(Game):
             return None
         p = bearoff.race_win_probability(first, second)  # the database is built and cached on first use (a minute)
         return 2.0 * p - 1.0 if player == on_roll else 1.0 - 2.0 * p
+
+    def board_view(self, state: State) -> dict[str, Any]:
+        """Points (player 0's numbering, > 0 player 0's), bar, off, dice, cube, match, to_move (games/backgammon/view.py)."""
+        if not isinstance(state, BackgammonState):
+            raise TypeError(f"not a backgammon state: {state!r}")
+        return view.board_view(state)
+
+    def action_squares(self, state: State, action: int) -> list[str | None] | None:
+        """[from, to] of a checker move in absolute ids ("p24", "bar1", "off0"); None for a roll, pass or cube action."""
+        if not isinstance(state, BackgammonState):
+            raise TypeError(f"not a backgammon state: {state!r}")
+        return view.action_squares(state, action)
 
     @property
     def options(self) -> dict[str, str]:

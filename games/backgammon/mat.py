@@ -218,8 +218,10 @@ def read_mat(
 
     Rolls and plays, doubles, takes, drops and beavers become actions; 'Wins' lines are checked by the
     rules, not read. A ValueError names the game and line of anything the rules do not allow. With a
-    `resigned` list, a money game that ends by resignation is read too and noted there as (game index,
-    winner, points); a match's resignation is refused (the engine cannot start the next game at its score).
+    `resigned` list, a game that ends by resignation (a 'Wins N points' that no play or drop explains, as
+    gnubg reads it) is read too and noted there as (game index, winner, points): in money play the next game
+    starts afresh, in a match at `game.resign_game`'s opening (the score plus the points, the Crawford rule),
+    which the next game's score line must match. Without the list a resignation is refused.
     """
 
     lines = text.splitlines()
@@ -241,6 +243,7 @@ def read_mat(
         line = lines[i]
         i += 1
         if re.match(r"^\s*Game\s+\d+", line):
+            done = False  # whether the game before this one was resigned
             if number:
                 games_.append((start, steps))
                 done = resigned is not None and any(k == number - 1 for k, _, _ in resigned)
@@ -255,6 +258,10 @@ def read_mat(
             if m is None:
                 raise ValueError(f"game {number}: no score line")
             names = (m.group(1), m.group(3))
+            view = state.cube
+            if done and length and view is not None and (int(m.group(2)), int(m.group(4))) != view.score:
+                raise ValueError(f"game {number}: the score line says {m.group(2)}-{m.group(4)}; the games before it, "
+                                 f"game {number - 1} resigned, give {view.score[0]}-{view.score[1]}")  # fmt: skip
             start, steps = state, []
             continue
         if not number or not line.strip():
@@ -262,11 +269,18 @@ def read_mat(
         for player, item in enumerate(split_columns(line)):
             where = f"game {number}, line {i}"
             if item.lower().startswith("win"):
-                if length == 0 and not state.is_terminal() and resigned is not None:
+                over = state.is_terminal() or game_number(state) != game_number(start)
+                if not over and resigned is not None:  # gnubg's reading: a 'Wins' no play explains is a resignation
                     m = re.match(r"^wins?\s+(\d+)\s+points?", item.lower())
-                    resigned.append((number - 1, player, int(m.group(1)) if m else 0))  # the next game starts afresh
-                    continue
-                if not (state.is_terminal() or game_number(state) != game_number(start)):
+                    points = int(m.group(1)) if m else 0
+                    resigned.append((number - 1, player, points))
+                    if length:  # a match goes on at the next game's opening, the points added (`resign_game`)
+                        try:
+                            state = game.resign_game(state, 1 - player, points) or state
+                        except ValueError as e:
+                            raise ValueError(f"{where}: game {number} ends by resignation ({item!r}): {e}") from None
+                    continue  # money: the next game starts afresh
+                if not over:
                     raise ValueError(f"{where}: game {number} ends by resignation ({item!r}), which selfplay's "
                                      "engine has no action for; the games before it read")  # fmt: skip
                 continue

@@ -58,10 +58,12 @@ import math
 import re
 from collections.abc import Hashable, Sequence
 from importlib import resources
+from typing import Any
 
 import numpy as np
 
 import games.checkers.pdn as pdn
+import games.checkers.view as view
 from games.base import TERMINAL, Game, IllegalActionError, NotationError, State, as_action, turns
 from games.checkers.geometry import (
     BIT_OF_SQUARE,
@@ -483,6 +485,18 @@ class Checkers(Game):
     def opening_book(self) -> list[tuple[int, ...]]:
         """The 156 playable ACF three-move ballots as action sequences (the arena plays each twice)."""
         return [tuple(actions) for _, actions in opening_actions("ballot3", self)]
+
+    def board_view(self, state: State) -> dict[str, Any]:
+        """{"kind": "checkers", "squares": {"1".."32": "b"|"B"|"w"|"W"|""}, "to_move"} (games/checkers/view.py)."""
+        if not isinstance(state, CheckersState):
+            raise TypeError(f"not a checkers state: {state!r}")
+        return view.board_view(state)
+
+    def action_squares(self, state: State, action: int) -> list[str | None]:
+        """[from, to] of one legal step or single jump, e.g. ["9", "13"] or ["15", "22"] (games/checkers/view.py)."""
+        if not isinstance(state, CheckersState):
+            raise TypeError(f"not a checkers state: {state!r}")
+        return view.action_squares(state, action)
 
     def heuristic(self, state: State) -> float:
         """Material (man 1, king 1.5) plus small positional terms, from the mover's view, in [-0.9, 0.9]."""

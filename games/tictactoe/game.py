@@ -15,6 +15,7 @@ The state is two 9-bit masks (bit i = cell id i) and every rule is a table looku
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -55,6 +56,9 @@ def cell_name(action: int) -> str:
     return "abc"[action % 3] + str(3 - action // 3)
 
 
+CELL_IDS: tuple[str, ...] = tuple(cell_name(i) for i in range(9))  # the board view's ids, in action-id order
+
+
 def _permute_mask(mask: int, perm: np.ndarray) -> int:
     return sum(1 << i for i in range(9) if mask >> int(perm[i]) & 1)
 
@@ -88,6 +92,21 @@ class TicTacToe(Game):
         """The 8 transformed positions, in the order of `symmetries`."""
         assert isinstance(state, TicTacToeState)
         return [TicTacToeState(self, _permute_mask(state.x, p), _permute_mask(state.o, p)) for p in SYMMETRY_PERMS]
+
+    def board_view(self, state: State) -> dict[str, Any]:
+        """{"kind": "tictactoe", "cells": 9 marks "X"/"O"/"" in id order (a3 b3 c3 a2 ... c1), "ids", "to_move"}."""
+        assert isinstance(state, TicTacToeState)
+        x, o = state.x, state.o
+        cells = ["X" if x >> i & 1 else "O" if o >> i & 1 else "" for i in range(9)]
+        to_move = state.current_player if state.current_player >= 0 else None
+        return {"kind": "tictactoe", "cells": cells, "ids": list(CELL_IDS), "to_move": to_move}
+
+    def action_squares(self, state: State, action: int) -> list[str | None]:
+        """[None, cell]: a mark is placed, it comes from nowhere; IllegalActionError for an id outside 0..8."""
+        action = as_action(action, state)
+        if not 0 <= action < 9:
+            raise state.illegal(action)
+        return [None, CELL_IDS[action]]
 
 
 class TicTacToeState(State):

@@ -408,6 +408,8 @@ def game_result_text(game: Game, result: GameResult) -> str:
     if result.kind == "drop":
         return f"{win} wins ({lose} dropped the double, {pts})"
     cube = f", cube {result.cube_value}" if result.cube_value > 1 else ""
+    if result.kind == "resign":  # `Game.resign_game`: a game of a match resigned, no step ended it
+        return f"{win} wins ({lose} resigned{cube}, {pts})"
     return f"{win} wins ({result.kind if result.kind != 'single' else 'single game'}{cube}, {pts})"
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from typing import IO
 
 from games import Game
@@ -35,11 +36,15 @@ def analyse_record(
     record: GameRecord,
     agent_spec: str | None = None,
     luck_spec: str | None = None,
-    progress: bool = True,
+    progress: bool | Callable[[int], None] = True,
     stream: IO[str] | None = None,
     seed: int = 0,
 ) -> Analysis:
-    """Analyse one game; agents are made here and closed afterwards."""
+    """Analyse one game; agents are made here and closed afterwards.
+
+    `progress`: True draws a progress bar on `stream` (default stderr); a function is called with 1 after each
+    turn instead (`selfplay serve`'s analysis job counts its turns so), out of `count_turns(record.start, record.actions)`.
+    """
     game = record.game
     agent = make_analysis_agent(game, agent_spec, seed=seed)
     luck_agent = None
@@ -48,7 +53,8 @@ def analyse_record(
             luck_agent = agent if luck_spec == "same" else make_analysis_agent(game, luck_spec, True, seed)
         total = count_turns(record.start, record.actions)
         bar = None
-        if progress and total:
+        update = progress if callable(progress) else None
+        if progress is True and total:
             from tqdm import tqdm
 
             bar = tqdm(total=total, desc=f"analysing {record.label}", unit="move", leave=False,
@@ -62,7 +68,7 @@ def analyse_record(
                 agent_name=agent.spec or agent.name,
                 luck_agent=luck_agent,
                 names=record.names,
-                progress=bar.update if bar is not None else None,
+                progress=bar.update if bar is not None else update,
             )
         finally:
             if bar is not None:

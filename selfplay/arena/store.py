@@ -343,6 +343,51 @@ class Store:
         row = self.conn.execute(f"SELECT {columns} FROM games WHERE id = ?", (int(game_id),)).fetchone()
         return self._canonical(_stored(row)) if row is not None else None
 
+    def page(
+        self,
+        game: str | None = None,
+        agent: str | None = None,
+        result: str | None = None,
+        min_plies: int | None = None,
+        max_plies: int | None = None,
+        offset: int = 0,
+        limit: int = 50,
+    ) -> tuple[int, list[StoredGame]]:
+        """(how many games match, the `limit` of them from `offset` in id order): one COUNT(*) and one paged query,
+        so a store of 100,000 games is never read whole.
+
+        `result`: '1-0', '0-1' or '1/2-1/2' (player 0 first), or with `agent` 'win', 'draw' or 'loss' (that agent's,
+        either colour); plies count every step of the game (chance outcomes included, `len(actions)`).
+        """
+        self.flush()
+        where, args = self._current(), []
+        if game is not None:
+            where.append("game = ?")
+            args.append(game)
+        if agent is not None:
+            where.append("(agent0 = ? OR agent1 = ?)")
+            args += [agent, agent]
+        if result in ("1-0", "0-1", "1/2-1/2"):
+            where.append("result = ?")
+            args.append(result)
+        elif result in ("win", "loss", "draw") and agent is not None:
+            cmp = {"win": ">", "loss": "<", "draw": "="}[result]
+            where.append(f"((agent0 = ? AND payoff0 {cmp} payoff1) OR (agent1 = ? AND payoff1 {cmp} payoff0))")
+            args += [agent, agent]
+        elif result is not None:
+            raise ValueError(f"result {result!r}: give 1-0, 0-1 or 1/2-1/2 (or win, draw or loss with an agent)")
+        if min_plies is not None:
+            where.append("json_array_length(actions) >= ?")
+            args.append(int(min_plies))
+        if max_plies is not None:
+            where.append("json_array_length(actions) <= ?")
+            args.append(int(max_plies))
+        condition = " WHERE " + " AND ".join(where) if where else ""
+        (total,) = self.conn.execute(f"SELECT COUNT(*) FROM games{condition}", args).fetchone()
+        sql = f"SELECT {self._columns()} FROM games{condition} ORDER BY id LIMIT ? OFFSET ?"
+        rows = self.conn.execute(sql, [*args, int(limit), int(offset)]).fetchall()
+        return int(total), [self._canonical(_stored(row)) for row in rows]
+
     def _current(self) -> list[str]:
         """The WHERE condition that leaves out the later copies of a game (marked by the v4 migration)."""
         return ["duplicate_of IS NULL"] if self.version >= 4 else []

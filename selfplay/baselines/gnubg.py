@@ -15,16 +15,25 @@ its own (`cfevaluate`: no double / double-take / double-pass equities and the pr
 answer has a deadline: a dead, missing or stuck gnubg raises `GnubgError` with one line, never
 hangs. `close()` (or garbage collection, or interpreter exit) ends the process.
 
-Agents: `gnubg:ply=0` (0..2 plies, no noise) and `gnubg:level=beginner|casual|intermediate|
-advanced|expert` — gnubg's own predefined settings: all 0-ply, with deterministic noise 0.060,
-0.050, 0.040, 0.015 and 0 (its `aecSettings`). Every move gnubg returns is checked against our
-own legal plays; a mismatch is a `GnubgError`, not a silent substitution.
+Agents: `gnubg:ply=N` (0..2 plies, no noise, gnubg's normal move filter) and `gnubg:level=NAME`,
+gnubg 1.07's own predefined settings (eval.c `aecSettings` and `aiSettingsMoveFilter`):
+beginner, casual, intermediate, advanced and expert are 0-ply with deterministic noise 0.060,
+0.050, 0.040, 0.015 and 0; `world-class` is 2-ply, pruning, no noise, the normal move filter
+(what gnubg's `hint` and `eval` use out of the box); `supremo` is 2-ply with the large filter and
+`grandmaster` 3-ply with the large filter. In a game with the cube (money or match) checker play is
+cubeful — at the match score, cube level and Crawford game — unless `cubeful=false`; cube decisions
+are always cubeful, at the agent's plies. `evaluate`'s play equities stay cubeless 0..N-ply values.
+Every move gnubg returns is checked against our own legal plays; a mismatch is a `GnubgError`, not a
+silent substitution. `world_class_hints` asks a separate, fresh gnubg for its interactive `hint`
+at World Class, through its command line (`selfplay bench gnubg-hint` compares an agent with it; the figures
+are in docs/results/cube.md).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import select
 import shutil
 import subprocess
@@ -32,6 +41,7 @@ import tempfile
 import time
 import weakref
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,19 +51,72 @@ from games.agent import (
     Evaluation,
     Number,
     TurnAgent,
+    boolean,
     check_options,
     cube_action_named,
     is_cube_decision,
 )
 from games.backgammon import PASS, BackgammonState, encode_position_id
+from games.backgammon.matchid import encode_match_id
 from games.base import split_turns
 
 SCRIPT = Path(__file__).with_name("gnubg_script.py")
 MARK = b"@selfplay@ "
 DEFAULT_BINARIES = ("gnubg", "/usr/games/gnubg")
 
-# gnubg's predefined chequer-play settings (eval.c aecSettings): 0-ply with deterministic noise.
-LEVELS: dict[str, float] = {"beginner": 0.060, "casual": 0.050, "intermediate": 0.040, "advanced": 0.015, "expert": 0.0}
+# gnubg's move filters (eval.h MOVEFILTER_NORMAL and MOVEFILTER_LARGE, gnubg 1.07): for a search of
+# `ply` plies, at each shallower `level`, (ply, level, accept, extra, threshold): keep the best `accept`
+# plays and up to `extra` more within `threshold` of the best; accept -1 skips that level. Levels not
+# listed keep gnubg's "keep none beyond" default ({-1, 0, 0}, which the 0-ply filter never reaches).
+MOVE_FILTERS: dict[str, tuple[tuple[int, int, int, int, float], ...]] = {
+    "normal": (
+        (1, 0, 0, 8, 0.16),
+        (2, 0, 0, 8, 0.16),
+        (2, 1, -1, 0, 0.0),
+        (3, 0, 0, 8, 0.16),
+        (3, 1, -1, 0, 0.0),
+        (3, 2, 0, 2, 0.04),
+        (4, 0, 0, 8, 0.16),
+        (4, 1, -1, 0, 0.0),
+        (4, 2, 0, 2, 0.04),
+        (4, 3, -1, 0, 0.0),
+    ),
+    "large": (
+        (1, 0, 0, 16, 0.32),
+        (2, 0, 0, 16, 0.32),
+        (2, 1, -1, 0, 0.0),
+        (3, 0, 0, 16, 0.32),
+        (3, 1, -1, 0, 0.0),
+        (3, 2, 0, 4, 0.08),
+        (4, 0, 0, 16, 0.32),
+        (4, 1, -1, 0, 0.0),
+        (4, 2, 0, 4, 0.08),
+        (4, 3, -1, 0, 0.0),
+    ),
+}
+
+
+@dataclass(frozen=True)
+class Level:
+    """One of gnubg's predefined playing levels: plies, deterministic noise and the move filter."""
+
+    ply: int
+    noise: float = 0.0
+    movefilter: str = "normal"
+
+
+# gnubg 1.07's predefined settings (eval.c aecSettings, aiSettingsMoveFilter; all cubeful, deterministic):
+# the 0-ply levels differ by noise only; World Class and Supremo share the 2-ply context and differ by filter.
+LEVELS: dict[str, Level] = {
+    "beginner": Level(0, 0.060),
+    "casual": Level(0, 0.050),
+    "intermediate": Level(0, 0.040),
+    "advanced": Level(0, 0.015),
+    "expert": Level(0, 0.0),
+    "world-class": Level(2),
+    "supremo": Level(2, movefilter="large"),
+    "grandmaster": Level(3, movefilter="large"),
+}
 
 
 class GnubgError(RuntimeError):
@@ -72,9 +135,9 @@ def find_gnubg() -> str | None:
     return None
 
 
-def eval_context(ply: int = 0, noise: float = 0.0) -> dict[str, Any]:
-    """A cubeless gnubg evaluation context: `ply` plies (pruning above 0), deterministic noise."""
-    return {"cubeful": 0, "plies": ply, "deterministic": 1, "prune": int(ply > 0), "noise": float(noise)}
+def eval_context(ply: int = 0, noise: float = 0.0, cubeful: bool = False) -> dict[str, Any]:
+    """A gnubg evaluation context (cubeless unless `cubeful`): `ply` plies (pruning above 0), deterministic noise."""
+    return {"cubeful": int(cubeful), "plies": ply, "deterministic": 1, "prune": int(ply > 0), "noise": float(noise)}
 
 
 def cube_info(state: BackgammonState) -> dict[str, Any] | None:
@@ -230,12 +293,22 @@ class Gnubg:
     # -- requests -------------------------------------------------------------------------------
 
     def best_move(
-        self, board: list[list[int]], dice: tuple[int, int], ec: dict[str, Any], ci: dict[str, Any] | None = None
+        self,
+        board: list[list[int]],
+        dice: tuple[int, int],
+        ec: dict[str, Any],
+        ci: dict[str, Any] | None = None,
+        movefilter: str | None = None,
     ) -> list[int]:
-        """gnubg's move tuple (from, to, ...; 1-based, bar 25, off 0) for the side on roll; [] when it cannot move."""
+        """gnubg's move tuple (from, to, ...; 1-based, bar 25, off 0) for the side on roll; [] when it cannot move.
+
+        `movefilter` names one of MOVE_FILTERS; None leaves gnubg's current one (its default: normal).
+        """
         req: dict[str, Any] = {"op": "best", "board": board, "dice": list(dice), "ec": ec}
         if ci is not None:
             req["ci"] = ci
+        if movefilter is not None:
+            req["mf"] = [list(f) for f in MOVE_FILTERS[movefilter]]
         return self.request(req)["move"]
 
     def probabilities(
@@ -262,6 +335,13 @@ class Gnubg:
         t = timeout if timeout is not None else self.timeout + 0.2 * len(items)
         answer = self.request({"op": "moves", "items": [list(i) for i in items]}, timeout=t)
         return [[(text, pid) for text, pid in plays] for plays in answer["moves"]]
+
+    def move_filter(self) -> list[tuple[int, int, int, int, float]]:
+        """gnubg's current move filter as (ply, level, accept, extra, threshold) rows (see MOVE_FILTERS)."""
+        return [
+            (int(p), int(lv), int(a), int(x), float(t))
+            for p, lv, a, x, t in self.request({"op": "hintfilter"})["filter"]
+        ]
 
     def board(self, pid: str) -> list[list[int]]:
         """gnubg's own reading of a Position ID: [not-on-roll's 25, on-roll's 25]."""
@@ -318,7 +398,7 @@ def game_points(state: State, player: int) -> float:
     return points if result.winner == player else -points
 
 
-def _turn_start(state: BackgammonState) -> bool:
+def turn_start(state: BackgammonState) -> bool:
     """Whether the mover has the whole roll still to play (gnubg's hint needs a roll, not a half-played one)."""
     dice = state.dice
     return len(dice) == 4 or (len(dice) == 2 and dice[0] != dice[1])
@@ -355,11 +435,30 @@ class GnubgAgent(TurnAgent):
 
     kind = "gnubg"
     games = ("backgammon",)
-    option_types: dict[str, Any] = {"ply": int, "level": str, "timeout": Number(float, above=0)}
-    option_defaults: dict[str, Any] = {"timeout": 30.0}
+    option_types: dict[str, Any] = {
+        "ply": int,
+        "level": str,
+        "cubeful": boolean,
+        "timeout": Number(float, above=0),
+    }
+    # cubeful=true is how gnubg:ply=N has always played a game with the cube, so it is the default and
+    # stored names (gnubg:ply=2 in an arena) keep their meaning: `gnubg:ply=2,cubeful=true` is `gnubg:ply=2`.
+    option_defaults: dict[str, Any] = {"timeout": 30.0, "cubeful": True}
 
-    def __init__(self, ply: int = 0, noise: float = 0.0, gnubg: Gnubg | None = None, timeout: float = 30.0):
-        self.ec = eval_context(ply, noise)
+    def __init__(
+        self,
+        ply: int = 0,
+        noise: float = 0.0,
+        gnubg: Gnubg | None = None,
+        timeout: float = 30.0,
+        cubeful: bool = True,
+        movefilter: str = "normal",
+    ):
+        if movefilter not in MOVE_FILTERS:
+            raise ValueError(f"unknown gnubg move filter {movefilter!r}; filters: {', '.join(MOVE_FILTERS)}")
+        self.ec = eval_context(ply, noise)  # cubeless: mid-turn plays and `evaluate`'s play equities
+        self.cubeful = cubeful  # cubeful checker play where the game has a cube
+        self.movefilter = movefilter
         self._gnubg = gnubg
         self._own = gnubg is None
         self._timeout = timeout
@@ -384,8 +483,9 @@ class GnubgAgent(TurnAgent):
         dice = state.dice
         if len(dice) == 4 or (len(dice) == 2 and dice[0] != dice[1]):  # a turn start
             ci = cube_info(state)
-            ec = self.ec if ci is None else {**self.ec, "cubeful": 1}
-            move = self.gnubg.best_move(gnubg_board(state), (dice[0], dice[-1]), ec, ci)
+            # Without a cube there is nothing to be cubeful about (gnubg with `set cube use off` plays so too).
+            ec = {**self.ec, "cubeful": int(self.cubeful and ci is not None)}
+            move = self.gnubg.best_move(gnubg_board(state), (dice[0], dice[-1]), ec, ci, self.movefilter)
             return play_from_move(state, move)
         # Mid-turn (a turn someone else began): rank our remaining plays by gnubg's evaluation.
         plays = state.plays()
@@ -434,7 +534,7 @@ class GnubgAgent(TurnAgent):
         points. All the states' afterstates go to gnubg in one request.
         """
         all_plays = [s.plays() for s in states]
-        if self.ec["plies"] == 0 and not self.ec["noise"] and all(_turn_start(s) for s in states):
+        if self.ec["plies"] == 0 and not self.ec["noise"] and all(turn_start(s) for s in states):
             return self._hint_play_equities(states, all_plays)
         boards, where = [], []
         for j, plays in enumerate(all_plays):
@@ -498,22 +598,109 @@ class GnubgAgent(TurnAgent):
 
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> GnubgAgent:
-        """`gnubg:ply=N` and `gnubg:level=NAME` (see the module docstring)."""
+        """`gnubg:ply=N[,cubeful=BOOL]` and `gnubg:level=NAME[,cubeful=BOOL]` (see the module docstring)."""
         opts = check_options("gnubg", arg, options, cls.option_types)
         if "ply" in opts and "level" in opts:
             raise AgentSpecError("agent 'gnubg': give ply=N or level=NAME, not both")
         timeout = opts.get("timeout", cls.option_defaults["timeout"])
+        cubeful = opts.get("cubeful", cls.option_defaults["cubeful"])
         if "level" in opts:
-            level = opts["level"]
-            if level not in LEVELS:
-                raise AgentSpecError(f"agent 'gnubg': unknown level {level!r}; levels: {', '.join(LEVELS)}")
-            return cls(ply=0, noise=LEVELS[level], timeout=timeout)
+            name = opts["level"]
+            if name not in LEVELS:
+                raise AgentSpecError(f"agent 'gnubg': unknown level {name!r}; levels: {', '.join(LEVELS)}")
+            level = LEVELS[name]
+            return cls(level.ply, level.noise, timeout=timeout, cubeful=cubeful, movefilter=level.movefilter)
         ply = opts.get("ply", 0)
         if not 0 <= ply <= 2:
-            raise AgentSpecError(f"agent 'gnubg': ply must be 0, 1 or 2, got {ply}")
-        return cls(ply=ply, timeout=timeout)
+            raise AgentSpecError(f"agent 'gnubg': ply must be 0, 1 or 2, got {ply} (level=grandmaster plays 3)")
+        return cls(ply=ply, timeout=timeout, cubeful=cubeful)
 
     def close(self) -> None:
         """End the gnubg process if this agent started it."""
         if self._own and self._gnubg is not None:
             self._gnubg.close()
+
+
+# -- gnubg's own hint at World Class: the independent check of `gnubg:level=world-class` ---------------------
+
+# gnubg's interactive evaluation (what `hint` uses) at World Class, spelled out: 2-ply, cubeful, pruning,
+# no noise, for checker play and cube decisions alike. The move filter is left at gnubg's own default
+# (normal); gnubg labels each hint with the predefined setting its context and filter match, so the
+# check asks gnubg itself to confirm "[world class]" instead of trusting our MOVE_FILTERS table.
+WORLD_CLASS_COMMANDS = tuple(
+    f"set evaluation {what} evaluation {setting}"
+    for what in ("chequerplay", "cubedecision")
+    for setting in ("plies 2", "cubeful on", "prune on", "noise 0", "deterministic on")
+)
+_HINT_MARK = "Setting GNUbg ID "
+
+
+@dataclass(frozen=True)
+class Hint:
+    """gnubg's `hint` at one decision: the top play (gnubg's move text and setting label) or the proper cube action."""
+
+    move: str = ""
+    label: str = ""
+    cube: str = ""
+
+
+def hint_commands(state: BackgammonState) -> list[str]:
+    """The gnubg commands that set up `state` (a turn start or a cube decision) and ask for its hint."""
+    rules = state.game.cube
+    if rules is None:
+        raise ValueError("world_class_hints takes money or match states (a game with the cube)")
+    commands = []
+    if not rules.match_length:
+        commands += [f"set jacoby {'on' if rules.jacoby else 'off'}", f"set beavers {int(bool(rules.beavers))}"]
+    fields = state.match_id_fields()
+    take = state.cube.decision == "take"
+    if take:  # gnubg cannot read a Match ID with the double offered: set the doubler on roll, then double
+        fields = fields._replace(double_offered=False, turn=fields.player_on_roll)
+    p = fields.player_on_roll
+    pid = encode_position_id(state.boards[p], state.boards[1 - p])
+    commands.append(f"set gnubgid {pid}:{encode_match_id(fields)}")
+    return commands + (["double"] if take else []) + ["hint"]
+
+
+def parse_hint(block: str) -> Hint:
+    """The top play or the proper cube action in the text gnubg wrote after one `set gnubgid`."""
+    lines = block.splitlines()
+    for i, line in enumerate(lines):
+        m = re.match(r"\s*1\.\s+Cube(?:ful|less)\s+\d-ply\s+(.*?)\s+Eq\.:", line)
+        if m:
+            label = next((re.search(r"\[(.*)\]", t) for t in lines[i + 1 : i + 3] if "[" in t), None)
+            return Hint(move=m.group(1), label=label.group(1) if label else "")
+        if line.startswith("Proper cube action:"):
+            return Hint(cube=re.sub(r"\s*\(.*\)\s*$", "", line.split(":", 1)[1]).strip())
+    raise GnubgError(f"gnubg's hint has no top play and no cube action: {block.strip()[-200:]!r}")
+
+
+def world_class_hints(
+    states: Sequence[BackgammonState], binary: str | None = None, timeout: float = 900.0
+) -> list[Hint]:
+    """gnubg's own `hint` at World Class for each money or match state, from one fresh `gnubg -t` fed commands.
+
+    A separate path from the agent's: gnubg's command line and its printed hint, not the embedded Python
+    module; `-r` keeps a user's rc files out. Each state is a turn start (dice rolled) or a cube decision.
+    """
+    path = binary or find_gnubg()
+    if path is None:
+        raise GnubgError("GNU Backgammon not found; install it with `apt-get install gnubg`")
+    commands = ["set player 0 human", "set player 1 human", *WORLD_CLASS_COMMANDS, "new session"]
+    for s in states:
+        commands += hint_commands(s)
+    try:
+        done = subprocess.run(
+            [path, "-t", "-q", "-r"],
+            input="\n".join(commands + ["quit", "y", ""]),
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            cwd=tempfile.gettempdir(),
+        )
+    except subprocess.TimeoutExpired:
+        raise GnubgError(f"gnubg's hints did not finish within {timeout:g} s") from None
+    blocks = done.stdout.split(_HINT_MARK)[1:]
+    if len(blocks) != len(states):
+        raise GnubgError(f"gnubg set up {len(blocks)} of {len(states)} positions: {done.stdout.strip()[-300:]!r}")
+    return [parse_hint(b) for b in blocks]

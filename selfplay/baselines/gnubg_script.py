@@ -4,10 +4,12 @@ It is not imported by selfplay: `selfplay.baselines.gnubg.Gnubg` starts gnubg wi
 JSON lines. Requests arrive on stdin; each answer is one JSON line on a private copy of the
 original stdout after the marker `@selfplay@ `, while gnubg's own chatter (banners, boards) goes to /dev/null. Requests:
   {"op": "ping"}                                        -> {"ok": true}
-  {"op": "best", "board": B, "dice": [d1, d2], "ec": EC[, "ci": CI]} -> {"move": [from, to, ...]} (1-based, bar 25, off 0)
+  {"op": "best", "board": B, "dice": [d1, d2], "ec": EC[, "ci": CI][, "mf": MF]}
+                                                       -> {"move": [from, to, ...]} (1-based, bar 25, off 0)
   {"op": "cube", "board": B, "ci": CI, "ec": EC}         -> {"cube": [optimal, no double, double/take, double/drop],
                                                              "action": gnubg's text, "mwc": the same four as MWC (matches)}
   {"op": "moves", "items": [[pid, d1, d2], ...]}        -> {"moves": [[[text, after_pid], ...], ...]}
+  {"op": "hintfilter"}                                 -> {"filter": MF} (gnubg's current move filter, as MF rows)
   {"op": "board", "pid": pid}                          -> {"board": B} (gnubg's reading of a Position ID)
   {"op": "eval", "boards": [B, ...], "ec": EC}          -> {"equity": [e, ...]} (cubeless, for the side on roll)
   {"op": "analyse", "plays": [[turn, d1, d2, pid, move], ...], "plies": n} -> {"moves": [{"board", "skill", "luck"}]}
@@ -18,6 +20,7 @@ original stdout after the marker `@selfplay@ `, while gnubg's own chatter (banne
 B is gnubg's board: [opponent's 25, on-roll's 25], each point 1..24 then the bar, own frame.
 EC is an evaluation context dict (cubeful, plies, deterministic, prune, noise). CI is a cube-info dict
 (cube, cubeowner -1/0/1, move, matchto, score, crawford, jacoby, beavers, bgv); default: money, centred, no Jacoby.
+MF is a move filter as [ply, level, accept, extra, threshold] rows (default: gnubg's current filter, normal).
 Errors come back as {"error": "..."}.
 """
 
@@ -60,6 +63,14 @@ def _ci(ci):
     out = dict(ci)
     out["score"] = tuple(out.get("score", (0, 0)))
     return out
+
+
+def _movefilters(rows):
+    """gnubg's move-filter list (as gnubg.getevalhintfilter() writes it) from [ply, level, accept, extra, threshold] rows."""
+    return [
+        {"ply": int(p), "level": int(lv), "acceptmoves": int(a), "extramoves": int(x), "threshold": float(t)}
+        for p, lv, a, x, t in rows
+    ]
 
 
 def _after(board, pairs):
@@ -154,8 +165,10 @@ def _handle(req):
         return {"ok": True}
     if op == "best":
         board = (tuple(req["board"][0]), tuple(req["board"][1]))
-        move = gnubg.findbestmove(board, _ci(req.get("ci")), req["ec"], tuple(req["dice"]))
-        return {"move": list(move)}
+        args = [board, _ci(req.get("ci")), req["ec"], tuple(req["dice"])]
+        if "mf" in req:
+            args.append(_movefilters(req["mf"]))
+        return {"move": list(gnubg.findbestmove(*args))}
     if op == "cube":
         board = (tuple(req["board"][0]), tuple(req["board"][1]))
         ci = _ci(req["ci"])
@@ -164,6 +177,13 @@ def _handle(req):
         if ci["matchto"]:
             out["mwc"] = [float(gnubg.eq2mwc(float(x), ci)) for x in r[:4]]
         return out
+    if op == "hintfilter":
+        return {
+            "filter": [
+                [f["ply"], f["level"], f["acceptmoves"], f["extramoves"], f["threshold"]]
+                for f in gnubg.getevalhintfilter()
+            ]
+        }
     if op == "board":
         return {"board": [list(side) for side in gnubg.positionfromid(req["pid"])]}
     if op == "moves":

@@ -341,8 +341,8 @@ def test_backgammon_hint_lists_complete_plays_best_first_without_duplicates():
 
 def test_a_match_between_two_humans_with_a_double_a_drop_and_the_next_game():
     # X opens 3-1 (8/5 6/5); O, on roll, types a play (refused), doubles; X drops: game 1 is O's, 1 point;
-    # game 2 opens (X 3, O 1 again) and X resigns the match
-    lines = ["X3 O1", "8/5 6/5", "13/11", "double", "hint", "drop", "X3 O1", "resign", "", "n"]
+    # game 2 opens (X 3, O 1 again) and X resigns the match (confirmed)
+    lines = ["X3 O1", "8/5 6/5", "13/11", "double", "hint", "drop", "X3 O1", "resign match", "y", "", "n"]
     s, out = session(lines, opponent="human", game="backgammon,match=3", manual_dice=True)
     s.run()
     text = out.getvalue()

@@ -8,11 +8,12 @@ import pytest
 from games.backgammon import Backgammon
 from games.backgammon.mat import MatGame, mat_text, read_mat
 from games.backgammon.state import START_POSITION_ID
+from games.base import apply_all
 from games.spec import GameSpec, make_game
 from selfplay.analysis import read_records
 from selfplay.analysis.runner import analyse_record
 from selfplay.cli import main
-from selfplay.play import build_session
+from selfplay.play import build_session, help_text
 
 
 def session(lines, opponent, game, start=None, manual_dice=False, seed=1):
@@ -101,3 +102,107 @@ def test_item7_a_mat_file_writes_and_reads_a_resigned_money_game(tmp_path, capsy
     assert main(["analyze", str(path), "--agent", "td:builtin,ply=0", "--luck-agent", "td:builtin,ply=0",
                  "--no-progress"]) == 0  # fmt: skip
     assert "result: O resigns; X wins 2 points" in capsys.readouterr().out
+
+
+def test_item7_in_a_match_resign_gammon_scores_two_points_and_game_2_is_played_on(tmp_path, capsys):
+    path = tmp_path / "match.txt"
+    # a 3-point match: X rolls 3-1 and resigns a gammon (cube 1): O 2 points, game 2 (the Crawford game)
+    # begins; X opens 3-1 again and plays, pubeval rolls 6-5 and plays, X rolls 5-2, saves and leaves
+    lines = ["3 1", "resign gammon", "y", "3 1", "8/5 6/5", "6 5", "5 2", f"save {path}", "quit"]
+    s, out = session(lines, "pubeval", "backgammon,match=3", manual_dice=True)
+    s.run()
+    text = out.getvalue()
+    assert "resign a gammon: O (pubeval) wins 2 points. resign? [y/N] " in text
+    assert ("X (you) resigns a gammon; O (pubeval) wins 2 points; match to 3: X (you) 0, O (pubeval) 2; "
+            "game 2 begins — the Crawford game (no doubling)") in text  # fmt: skip
+    assert "cube 1, centred   match to 3: X 0, O 2, Crawford game" in text  # game 2's board
+    assert "O (pubeval) plays" in text and "game over" not in text  # the match goes on
+    assert s.state.cube.score == (0, 2) and s.state.cube.game_number == 1
+    # the saved record: game 1's result line, then game 2 at 0-2; analyze reads both pieces back
+    record = path.read_text().splitlines()
+    at = record.index("; result: X (you) resigns a gammon; O (pubeval) wins 2 points")
+    assert record[at + 1] == "; game 2: X 0, O 2, Crawford"
+    first, second = read_records(path)
+    assert first.tags["Result"] == "X (you) resigns a gammon; O (pubeval) wins 2 points"
+    assert first.start.cube.score == (0, 0) and "Result" not in second.tags
+    assert second.start.cube == s.first_state.cube  # game 2's opening: the score, Crawford, the result before it
+    assert len(second.actions) == len(s.steps) - 1  # all but X's 5-2, rolled and not played (a record has no line)
+    played = apply_all(s.first_state, s.steps[:-1])  # a play's checker moves may come back in another order
+    assert apply_all(second.start, second.actions).key() == played.key()
+    assert second.names == ("X (you)", "O (pubeval)")
+    assert main(["analyze", str(path), "--agent", "td:builtin,ply=0", "--luck-agent", "td:builtin,ply=0",
+                 "--no-progress"]) == 0  # fmt: skip
+    report = capsys.readouterr().out
+    assert "result: X (you) resigns a gammon; O (pubeval) wins 2 points" in report
+    assert "8/5 6/5" in report and "24/13" in report  # game 2's plays are analysed
+
+
+def test_item7_a_resignation_that_reaches_the_match_length_ends_the_match_with_the_right_winner(tmp_path):
+    path = tmp_path / "over.txt"
+    # a 3-point match at X 0, O 1 (gnubg's IDs of game 2's opening): X, second, resigns a gammon
+    game = make_game("backgammon,match=3")
+    start = game.opening((0, 1), game_number=1)
+    lines = ["3 1", "resign gammon", "y", f"save {path}", "n"]
+    s, out = session(lines, "pubeval", "backgammon,match=3", start=start.gnubg_id(), manual_dice=True)
+    s.run()
+    text = out.getvalue()
+    assert "resign a gammon: O (pubeval) wins 2 points and the match 3-0. resign? [y/N] " in text
+    assert "game over: X (you) resigns a gammon; O (pubeval) wins 2 points and the match 3-0" in text
+    assert "begins" not in text.split("resign? [y/N]")[1]  # no next game
+    (rec,) = read_records(path)
+    assert rec.tags["Result"] == "X (you) resigns a gammon; O (pubeval) wins 2 points and the match 3-0"
+
+
+def test_item7_resign_match_concedes_the_match_and_only_in_a_match():
+    lines = ["3 1", "resign match", "n", "resign match", "y", "", "n"]
+    s, out = session(lines, "pubeval", "backgammon,match=5", manual_dice=True)
+    s.run()
+    text = out.getvalue()
+    assert "resign the match: O (pubeval) wins it. resign? [y/N] " in text and "not resigned; the match goes on" in text
+    assert "game over: X (you) resigns the match; O (pubeval) wins" in text
+    assert s.pieces == [] and s.state.cube.score == (0, 0)  # no game was scored
+    s, out = session(["resign match", "quit"], "pubeval", "backgammon,cube=money", seed=2)
+    s.run()
+    assert "resign match is for a match; this is one game: type resign" in out.getvalue()
+
+
+def test_item7_help_names_the_match_resignation_only_in_a_match():
+    text = help_text(make_game("backgammon,match=3"))
+    assert "resign match" in text and "in a match the score moves on, the next game begins" in text
+    text = help_text(make_game("backgammon,cube=money"))
+    assert "resign [single|gammon|backgammon]" in text and "resign match" not in text and "in a match" not in text
+    assert "  resign      give up this game" in help_text(make_game("checkers")).splitlines()
+
+
+def test_item7_a_match_resigned_game_by_game_is_analysed_and_saved_piece_by_piece(tmp_path):
+    path = tmp_path / "two.txt"
+    # X resigns game 1 as a gammon (0-2), then the Crawford game as a single game: O wins the match 3-0
+    lines = ["3 1", "resign gammon", "y", "3 1", "resign", "y", "analyze", f"save {path}"]
+    s, out = session(lines, "pubeval", "backgammon,match=3", manual_dice=True)
+    s.run()
+    text = out.getvalue()
+    assert "game over: X (you) resigns a single game; O (pubeval) wins 1 point and the match 3-0" in text
+    assert "analysing this match, part 1 of 2 ..." in text and "analysing this match, part 2 of 2 ..." in text
+    results = [line for line in path.read_text().splitlines() if line.startswith("; result:")]
+    assert results == ["; result: X (you) resigns a gammon; O (pubeval) wins 2 points",
+                       "; result: X (you) resigns a single game; O (pubeval) wins 1 point and the match 3-0"]  # fmt: skip
+    first, second = read_records(path)
+    assert second.start.cube.score == (0, 2) and second.start.cube.crawford
+    assert second.tags["Result"].endswith("and the match 3-0")
+
+
+def test_item7_a_mat_match_with_a_resigned_game_in_the_middle_is_analysed_game_by_game(tmp_path, capsys):
+    lines = ["3 1", "8/5 6/5", "6 5", "resign gammon", "y", "3 1", "8/5 6/5", "6 5", "quit"]
+    s, out = session(lines, "pubeval", "backgammon,match=3", manual_dice=True)
+    s.run()  # X plays, pubeval plays, X on roll resigns a gammon (O 2); game 2 is played on
+    ((start, steps, _),) = s.pieces
+    games_ = [MatGame(start, steps, 0, resigned=(1, 2))]
+    games_ += [MatGame(a, b, 0) for a, b in s.game.split_games(s.first_state, s.steps)]
+    path = tmp_path / "match.mat"
+    path.write_text(mat_text(games_, ("you", "pubeval"), 3))
+    first, second = read_records(path)
+    assert first.tags["Result"] == "X resigns; O wins 2 points"
+    assert second.start.cube == s.first_state.cube  # game 2's opening at 0-2, the Crawford game
+    assert main(["analyze", str(path), "--agent", "td:builtin,ply=0", "--luck-agent", "td:builtin,ply=0",
+                 "--no-progress"]) == 0  # fmt: skip
+    assert "result: X resigns; O wins 2 points" in capsys.readouterr().out

@@ -23,10 +23,11 @@ import numpy as np
 from games import Game, State, Turn
 from games.agent import Evaluation, TurnAgent, cube_action_named, is_cube_decision
 from games.backgammon.equity import decision_word, mover_value
+from games.base import Afterstates
 from training.td.checkpoint import checkpoint_file, load_checkpoint
 from training.td.cube import cube_analysis
 from training.td.heads import Head
-from training.td.lookahead import best_index
+from training.td.lookahead import batch_values, best_index, game_over_payoff
 from training.td.network import TDNetwork
 from training.td.options import (  # noqa: F401 - the options' schema, also read from here
     CUBE_POLICIES,
@@ -85,6 +86,29 @@ class TDAgent(TurnAgent):
         if self.cube == "none":
             return super().cube_action(state)
         return cube_action_named(state, decision_word(state, cube_analysis(self.net, self.head, state)))
+
+    def afterstate_values(self, batch: Afterstates, players: np.ndarray) -> np.ndarray:
+        """The network's 0-ply values of each row for its maker (`players` [M]): [M, 1 + 2m] with a levels head
+        (the equity, then P(payoff >= k), P(payoff <= -k)), else [M, 1]; exact where the game is over (and with
+        exact=true where the game knows the value: a bear-off, which has no gammons left)."""
+        levels = self.head.kind == "levels"
+        out = np.zeros((len(batch), 1 + (self.head.n if levels else 0)))  # [M, 1 + n]
+        for player in np.unique(players).tolist():
+            rows = np.flatnonzero(players == player)
+            eq, probs = batch_values(self.net, self.head, batch, player)  # [M], [M, n]: every row seen by `player`
+            out[rows, 0] = eq[rows]
+            if levels:
+                out[rows, 1:] = probs[rows]
+                # Rows whose equity is exact (a finished game, a bear-off) get the probabilities that match it.
+                for j in rows[np.abs(eq[rows] - self.head.equity(probs[rows])) > 1e-6].tolist():
+                    payoff = game_over_payoff(batch.state(j), player)
+                    exact = self.head.target(payoff) if payoff is not None else self.head.gammonless_target(eq[j])
+                    out[j, 1:] = exact
+        return out
+
+    def plays_afterstate_values(self) -> bool:
+        """True at 0-ply: every play is the afterstate of highest network equity (ties aside, which `rng` breaks)."""
+        return self.ply == 0
 
     def evaluate(self, state: State) -> Evaluation:
         """The best play's equity for the mover, and the plays it looked at ranked by equity (as it plays: ply, top).

@@ -426,3 +426,16 @@ def test_cube_games_pass_pettingzoos_and_gymnasiums_own_checks(options):
 
     api_test(pz_env("backgammon", **options), num_cycles=300, verbose_progress=False)
     check_env(gym_env("backgammon", seed=0, **options), skip_render_check=True)
+
+
+def test_a_position_id_read_in_money_play_starts_at_the_rollers_cube_decision():
+    # 'PID O': O on roll, no dice, the cube centred. O may double, so the state is O's roll-or-double decision, as
+    # after any turn; it was once a state with roll/double legal but no cube decision declared (agents broke on it).
+    money = games.make("backgammon", cube="money")
+    state = money.parse_position("sGfwATDgc/ABMA O")
+    assert state.current_player == 1 and state.cube.decision == "double"
+    assert [state.action_to_string(a) for a in state.legal_actions()] == ["roll", "double"]
+    assert state.apply(state.legal_actions()[0]).is_chance()  # roll: the dice come next
+    # with the dice given there is nothing to decide on the cube: O plays the roll
+    rolled = money.parse_position("sGfwATDgc/ABMA O 31")
+    assert rolled.current_player == 1 and rolled.cube.decision is None and not rolled.is_chance()

@@ -11,14 +11,19 @@ from pathlib import Path
 
 import pytest
 
+import games
+from games.backgammon import bearoff, bearoff2
 from games.backgammon.equity import (
     DOUBLE_DROP,
     DOUBLE_TAKE,
     NO_DOUBLE,
+    BearoffEquities,
     MatchEquityTable,
     MatchScore,
     Probabilities,
+    analyse,
     cube_efficiency,
+    exact_money_cube,
     finishes_next_roll,
     last_roll,
     match_cube,
@@ -28,6 +33,7 @@ from games.backgammon.equity import (
     money_equity,
     money_points,
     no_contact,
+    position_efficiency,
     race_efficiency,
 )
 
@@ -208,3 +214,140 @@ def test_inconsistent_probabilities_are_refused():
     with pytest.raises(ValueError, match="inconsistent"):
         P(0.5, win_gammon=0.6)
     assert os.path.basename(__file__)  # the module is importable without gnubg
+
+
+# -- issue 44: gnubg's decisions in the positions an audit found wrong ---------------------------
+# The gnubg figures below were read from GNU Backgammon 1.07 (/usr/games/gnubg) by
+# selfplay.baselines.gnubg.Gnubg (its `probs` and `cube` requests, 0-ply, cubeful) and checked by hand
+# against `gnubg -t` with `set matchid ...`, `set board ...` and `hint` (2-ply gives the same numbers:
+# bear-off equities are exact, and the other positions are settled before any search).
+# tests/games/backgammon/test_cube_oracle.py asks gnubg again wherever it is installed.
+
+
+def test_post_crawford_trailer_is_too_good_to_double_with_the_gammon_that_wins_the_match():
+    """5-point match, O 2-away against X 1-away after the Crawford game, O on roll (w14DwAX3PQAAAA:cAmgAEAAGAAE).
+
+    +13-14-15-16-17-18------19-20-21-22-23-24-+   X 140 pips, none off: its
+    |             X  X |   | X  X           X |   back checkers are out of
+    |             X    |   | X  X           X |   contact but far from home
+    |                  |   | X                |
+    |                  |   |             O    |   O 25 pips, 3 off
+    |                  |   |    X     O  O  O |
+    |                  |   |    X  X  O  O  O |
+    +12-11-10--9--8--7-------6--5--4--3--2--1-+
+
+    gnubg's 0-ply: O wins 100 %, a gammon 99.63 %; "Too good to double, pass": no double 0.99813
+    MWC, double/take 1.0, double/pass 0.5. A drop only brings O to 1-away/1-away (50 %), while
+    playing on wins the match with the gammon: the automatic post-Crawford double would throw away
+    half the match.
+    """
+    match5 = games.make("backgammon", match=5)
+    state = match5.parse_position("w14DwAX3PQAAAA:cAmgAEAAGAAE")
+    probs = P(1.0, 0.9962692856788635, 0.0010366833303123713)  # gnubg 0-ply
+    a = analyse(state, probs, position_efficiency(state.boards[state.turn], state.boards[1 - state.turn]))
+    assert a.auto_double and not a.should_double and a.decision == "too good to double, drop"
+    assert (a.no_double, a.take, a.drop) == pytest.approx((0.99813, 1.0, 0.5), abs=1e-4)
+
+
+def test_post_crawford_trailer_still_doubles_at_once_when_not_too_good():
+    # The opening position, X 3-away against O 1-away post-Crawford: gnubg 0-ply probabilities
+    # (0.5215, 0.1539, 0.0076, 0.1298, 0.0075) and "Double, take" (no double 0.31289 MWC,
+    # double/take 0.33772, double/pass 0.48803).
+    met = MatchEquityTable.load()
+    probs = P(0.521513819694519, 0.1539212316274643, 0.007563344202935696, 0.12984727323055267, 0.007545731496065855)
+    opening = match_cube(probs, MatchScore(3, 1, post_crawford=True), 1, "centre", 0.68, met)
+    assert opening.should_double and opening.decision == "double, take"
+    assert (opening.no_double, opening.take, opening.drop) == pytest.approx((0.31289, 0.33772, 0.48803), abs=2e-3)
+    # Without gammons a win at the cube's value is never worth more than the drop's point, so however
+    # strong the 2-away trailer is, the double stays right (here the leader drops: 0.5 MWC, no double 0.45).
+    strong = match_cube(P(0.9), MatchScore(2, 1, post_crawford=True), 1, "centre", 0.68, met)
+    assert strong.should_double and strong.decision == "double, drop"
+    # Gammons to win, but a leader who takes: the double stands (4-away: double/take 0.273 MWC, no double 0.233).
+    gammonish = match_cube(P(0.35, 0.2), MatchScore(4, 1, post_crawford=True), 1, "centre", 0.68, met)
+    assert gammonish.auto_double and gammonish.should_double and gammonish.decision == "double, take"
+
+
+def test_bearing_off_uses_gnubgs_one_sided_cube_efficiency():
+    """Money, both sides bearing off with 15 checkers, X on roll (bXcPAADb7g4AAA:MAEAAAAAAAAA).
+
+    +13-14-15-16-17-18------19-20-21-22-23-24-+
+    |                  |   | O  O  O  O  O  O |   O: 4 3 3 2 2 1 on its 6..1-points (60 pips)
+    |                  |   | X  X  X  X  X  X |   X: 3 3 3 2 2 2 on its 6..1-points (57 pips)
+    +12-11-10--9--8--7-------6--5--4--3--2--1-+
+
+    gnubg (eval.c: CLASS_BEAROFF1 takes rOSCubeX = 0.6, not the race formula's 0.55 + 0.00125 x 57
+    = 0.621): P(win) 0.72660; "Double, take" with no double 0.63447 and double/take 0.74235.
+    """
+    own, opp = board({6: 3, 5: 3, 4: 3, 3: 2, 2: 2, 1: 2}), board({6: 4, 5: 3, 4: 3, 3: 2, 2: 2, 1: 1})
+    x = position_efficiency(own, opp)
+    assert x == 0.6 and race_efficiency(57) == pytest.approx(0.62125)
+    a = money_cube(P(0.7265980839729309), 1, "centre", x, jacoby=True, beavers=True)
+    assert a.decision == "double, take"
+    assert (a.no_double, a.take) == pytest.approx((0.6344746, 0.7423512), abs=1e-6)
+    # A race with a checker still outside keeps the race formula (58 pips: 0.6225).
+    assert position_efficiency(board({7: 1, 6: 2, 5: 3, 4: 3, 3: 2, 2: 2, 1: 2}), opp) == pytest.approx(0.6225)
+
+
+@pytest.fixture(scope="module")
+def four_checkers() -> tuple[dict[tuple[int, ...], int], object, object]:
+    """The two-sided database up to 4 checkers a side (a closed corner of the full one: 2 s instead of 15)."""
+    cubeless, nd = bearoff2.build(4)
+    return {p: i for i, p in enumerate(bearoff.positions(4))}, cubeless, nd
+
+
+@pytest.fixture
+def exact_bearoff(four_checkers, monkeypatch):
+    """`analyse` reads the 4-checker database (every position these tests use has at most 4 checkers a side)."""
+    monkeypatch.setattr(bearoff2, "database", lambda max_checkers=4: four_checkers)
+
+
+def test_two_sided_bearoff_redouble_is_a_pass_as_gnubg_says(exact_bearoff):
+    """Money, X owns the cube at 4, no Jacoby rule, X on roll (qAAA4AIAAAAAAA:AgEAAAAAAAAE).
+
+    +13-14-15-16-17-18------19-20-21-22-23-24-+
+    |                  |   | O  O  O          |   O: its 6-, 5- and 4-points (15 pips)
+    |                  |   |                  |
+    |                  |   |          X  X    |   X: three on its 2-point, one on its 3-point (9 pips)
+    |                  |   |             X    |
+    |                  |   |             X    |
+    +12-11-10--9--8--7-------6--5--4--3--2--1-+
+
+    gnubg reads its two-sided database ("Evaluator: Bearoff2"): cubeless P(win) 0.773, equity
+    +0.546; no double +0.730, double/take +1.036, double/pass +1.000 per cube: "Redouble, pass".
+    Janowski at the race efficiency 0.6 on the same P(win) had O take (double/take 0.955 < 1).
+    """
+    money = games.make("backgammon", cube="money", jacoby=False)
+    state = money.parse_position("qAAA4AIAAAAAAA:AgEAAAAAAAAE")
+    assert state.cube_value == 4 and state.cube_owner == state.turn == 0
+    probs = P(0.7728694677352905)  # gnubg's cubeless P(win): ignored where the exact values apply
+    janowski = analyse(state, probs, 0.6, exact=False)
+    assert janowski.decision == "double, take" and janowski.take / 4 == pytest.approx(0.9552, abs=1e-4)
+    a = analyse(state, probs, 0.6)
+    assert a.decision == "double, drop" and not a.should_take
+    assert (a.no_double / 4, a.take / 4, a.drop / 4) == pytest.approx((0.72967, 1.03563, 1.0), abs=2e-4)
+
+
+def test_two_sided_bearoff_in_a_match_takes_gnubgs_efficiency_from_the_exact_money_values(exact_bearoff):
+    # The same board at 7-point match score 3-1 (X 4-away, O 6-away), cube centred
+    # (qAAA4AIAAAAAAA:MAHgADAACAAE): gnubg "Double, pass", no double 0.69414 MWC, double/take 0.72576,
+    # double/pass 0.71123; with X owning a 2-cube at 4-2 (AQHgAEAAEAAE): "Redouble, take",
+    # 0.78779 / 0.81556 / 0.84179.
+    match7 = games.make("backgammon", match=7)
+    state = match7.parse_position("qAAA4AIAAAAAAA:MAHgADAACAAE")
+    a = analyse(state, P(0.5), 0.68)  # the given probabilities and efficiency are replaced
+    assert a.decision == "double, drop"
+    assert (a.no_double, a.take, a.drop) == pytest.approx((0.69414, 0.72576, 0.71123), abs=1e-4)
+    state = match7.parse_position("qAAA4AIAAAAAAA:AQHgAEAAEAAE")
+    a = analyse(state, P(0.5), 0.68)
+    assert a.decision == "double, take"
+    assert (a.no_double, a.take, a.drop) == pytest.approx((0.78779, 0.81556, 0.84179), abs=1e-4)
+
+
+def test_exact_money_cube_reads_the_cube_states_and_beavers():
+    # X and O each on their 6-point (test_bearoff2.py traces it): centred 0.5, owned 0.625, O's 0.5.
+    eq = BearoffEquities(cubeless=0.625, centre=0.5, owned=0.625, opponent=0.5)
+    assert exact_money_cube(eq, 1, "centre").decision == "double, take"  # take 2 x 0.5 = 1: indifferent
+    assert exact_money_cube(eq, 2, "me").no_double == pytest.approx(1.25)
+    behind = BearoffEquities(cubeless=-0.3, centre=-0.35, owned=-0.3, opponent=-0.4)
+    a = exact_money_cube(behind, 1, "centre", beavers=True)
+    assert a.beaver and a.take == pytest.approx(4 * -0.4) and not a.should_double

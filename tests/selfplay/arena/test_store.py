@@ -173,3 +173,28 @@ def test_a_cube_game_keeps_its_spec_options_final_cube_and_score(tmp_path):
     winner = 0 if m.payoffs[0] > 0 else 1
     assert m.final_score[winner] == abs(m.payoffs[0]) == 1.0 and m.final_score[1 - winner] == 0
     assert c.game_options == {"scoring": "gammons"}
+
+
+def test_page_counts_filters_and_pages_in_sql(tmp_path):
+    """`Store.page`: one COUNT(*) and one LIMIT/OFFSET query per page, with the same filters for both."""
+    path = tmp_path / "a.sqlite"
+    with Store(path) as store:
+        for seed in range(6):
+            agents = (MinimaxAgent(0), RandomAgent(seed)) if seed % 2 else (RandomAgent(seed), MinimaxAgent(0))
+            store.record(play_game(GAME, agents, seed=seed))
+    with Store(path, readonly=True) as store:
+        every = store.games()
+        total, first = store.page(limit=4)
+        assert total == 6 and [g.id for g in first] == [g.id for g in every[:4]]
+        total, rest = store.page(offset=4, limit=4)
+        assert total == 6 and [g.id for g in rest] == [g.id for g in every[4:]]
+        minimax = every[0].agents[1]
+        wins = [g for g in every if g.score(g.agents.index(minimax)) == 1]
+        assert store.page(agent=minimax, result="win")[0] == len(wins)
+        assert store.page(result="1-0")[0] == sum(g.result == "1-0" for g in every)
+        short = [g for g in every if len(g.actions) <= 7]
+        assert store.page(max_plies=7)[0] == len(short)
+        assert store.page(min_plies=8)[0] == len(every) - len(short)
+        assert store.page(game="checkers") == (0, [])
+        with pytest.raises(ValueError, match="give 1-0, 0-1 or 1/2-1/2"):
+            store.page(result="won")

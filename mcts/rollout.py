@@ -510,6 +510,40 @@ def _roll_values(
     return out
 
 
+def roll_values(agent: Agent, chance_nodes: Sequence[State], views: Sequence[int]) -> list[np.ndarray | None]:
+    """Each chance node's value vectors [K, 1 + 2m] for its side in `views`, one per outcome in `chance_outcomes()`
+    order: the mover's best play there by the agent's static values (batched, as the rollouts' variance reduction
+    values them: `Agent.afterstate_values`), else by `evaluate_many` (equity only); None for a node where an
+    outcome leads to no decision (no luck is taken there)."""
+    if not chance_nodes:
+        return []
+    width = value_width(chance_nodes[0].game)
+    batched = _has_values(agent, chance_nodes[0])
+    if not batched and type(agent).evaluate is Agent.evaluate:
+        raise RolloutError(f"agent {agent.name!r} gives no values: it cannot value the rolls")
+    return [v for v, _ in _roll_values(agent, list(chance_nodes), list(views), width, batched)]
+
+
+def roll_lucks(
+    agent: Agent, chance_nodes: Sequence[State], outcomes: Sequence[int], views: Sequence[int] | None = None
+) -> np.ndarray:
+    """[N, 1 + 2m] each roll's luck by the agent (gnubg's): the value of the outcome that came, best play, minus the
+    probability-weighted mean over every outcome of its chance node, for its side in `views` (default: the player
+    who moves after the outcome, the roller); zeros where `roll_values` gives none. Mean zero over the outcome
+    whatever the agent (it is centred on the outcome's own distribution), so it can be taken off any result."""
+    nodes = list(chance_nodes)
+    if views is None:
+        views = [start_player(n.apply(o)) for n, o in zip(nodes, outcomes, strict=True)]
+    out = np.zeros((len(nodes), value_width(nodes[0].game) if nodes else 1))
+    for i, (node, outcome, values) in enumerate(zip(nodes, outcomes, roll_values(agent, nodes, views), strict=True)):
+        if values is None:
+            continue
+        probs = node.chance_outcomes()
+        k = [o for o, _ in probs].index(outcome)
+        out[i] = values[k] - _mean(values, probs)
+    return out
+
+
 __all__ = [
     "RolloutError",
     "RolloutResult",
@@ -518,6 +552,8 @@ __all__ = [
     "level_name",
     "pick",
     "quasi_random_outcome",
+    "roll_lucks",
+    "roll_values",
     "rollout",
     "rollout_many",
     "start_player",

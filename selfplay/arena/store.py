@@ -6,7 +6,8 @@ forward on open (a database of a newer schema is refused with one line, so an ol
 misreads one). Every game has a key (`game_key`: the game, the agents in seat order, the chance seed
 and the opening), unique in the store, so a game already stored is never stored again, whatever schedule
 asks for it. Records are buffered and committed in one transaction at least every
-`commit_interval` seconds, so a killed arena loses at most the last second of games.
+`commit_interval` seconds, so a killed arena loses at most the last second of games. Schema v5 adds a cache of each
+game's luck by a reference evaluator (`lucks`, `record_lucks`; selfplay/arena/luck.py).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from selfplay.agents import canonical_identity
 from selfplay.arena.match import GameRecord
 
 APPLICATION = "selfplay-arena"
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 FORFEIT_KINDS = (
     "crash",
     "illegal",
@@ -123,6 +124,18 @@ MIGRATIONS: dict[int, list[str | Callable[[sqlite3.Connection], None]]] = {
         "ALTER TABLE games ADD COLUMN duplicate_of INTEGER",
         _canonical_agents_and_keys,
         "CREATE UNIQUE INDEX games_by_key ON games (game_key)",
+    ],
+    # v5 (issue 44): a cache of each game's luck by a reference evaluator (selfplay/arena/luck.py), so a luck-adjusted
+    # table costs the evaluator's time once per game and evaluator. Only a table is added: the games are untouched.
+    5: [
+        """CREATE TABLE luck (
+            game_id INTEGER NOT NULL REFERENCES games (id),
+            evaluator TEXT NOT NULL,
+            luck0 REAL NOT NULL,
+            luck1 REAL NOT NULL,
+            rolls INTEGER NOT NULL,
+            PRIMARY KEY (game_id, evaluator)
+        )""",
     ],
 }
 # Columns each version added, read as NULL from a read-only, unmigrated older file.
@@ -447,6 +460,33 @@ class Store:
             sql = f"SELECT {columns} FROM games WHERE game_key IN ({', '.join('?' * len(chunk))})"
             found += [_stored(row) for row in self.conn.execute(sql, chunk)]
         return sorted(found, key=lambda g: (g.finished, g.id))
+
+    def lucks(self, evaluator: str, game_ids: Sequence[int]) -> dict[int, tuple[float, float, int]]:
+        """{game id: (luck of player 0, of player 1, rolls valued)} cached for `evaluator` (selfplay/arena/luck.py);
+        empty for a file older than schema v5 (read-only, unmigrated: it has no cache)."""
+        self.flush()
+        if self.version < 5:
+            return {}
+        wanted, found = sorted({int(i) for i in game_ids}), {}
+        for start in range(0, len(wanted), 500):  # SQLite's limit on bound parameters, well inside
+            chunk = wanted[start : start + 500]
+            sql = (f"SELECT game_id, luck0, luck1, rolls FROM luck WHERE evaluator = ?"
+                   f" AND game_id IN ({', '.join('?' * len(chunk))})")  # fmt: skip
+            found.update({g: (l0, l1, n) for g, l0, l1, n in self.conn.execute(sql, [evaluator, *chunk])})
+        return found
+
+    def record_lucks(self, evaluator: str, rows: Sequence[tuple[int, float, float, int]]) -> None:
+        """Cache (game id, luck of player 0, of player 1, rolls valued) for `evaluator`, in one transaction."""
+        if self.readonly:
+            raise StoreError(f"{self.path} is open read-only: the luck cannot be stored")
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            self.conn.executemany("INSERT OR REPLACE INTO luck VALUES (?, ?, ?, ?, ?)",
+                                  [(int(g), evaluator, float(a), float(b), int(n)) for g, a, b, n in rows])  # fmt: skip
+            self.conn.execute("COMMIT")
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
 
     def schedules(self) -> list[tuple[str, str, list[str], int]]:
         """(run key, game, agents, games) of every stored schedule, oldest first."""

@@ -62,6 +62,7 @@ BUILTIN_AGENTS: dict[str, tuple[tuple[str, str], ...]] = {
         ("random", "uniformly random legal moves"),
     ),
     "backgammon": (
+        ("gnubg:level=world-class", "GNU Backgammon at World Class: 2-ply, cubeful (where gnubg is installed)"),
         ("gnubg:ply=0", "GNU Backgammon's 0-ply network (where gnubg is installed)"),
         ("pubeval", "Tesauro's pubeval, the classic linear benchmark"),
         ("random", "uniformly random legal moves"),
@@ -147,8 +148,16 @@ def _error(status: int, message: str) -> JSONResponse:
 
 
 async def _body(request: Request) -> dict[str, Any]:
-    """The request's JSON object ({} for an empty body); ApiError 400 for anything else."""
-    raw = await request.body()
+    """The request's JSON object ({} for an empty body); ApiError 400 for anything else, a client gone included."""
+    from starlette.requests import ClientDisconnect
+
+    try:
+        raw = await request.body()
+    except ClientDisconnect:
+        # The client closed its connection before sending the whole body (a closed tab, a dropped network).
+        # Nothing was done, and the answer goes nowhere (uvicorn drops it); left to escape, it would reach the
+        # server's log as a traceback, "Exception in ASGI application", for a client's ordinary behaviour.
+        raise ApiError(400, "the client closed the connection before its request's body was complete") from None
     if len(raw) > MAX_BODY:
         raise ApiError(400, f"request body over {MAX_BODY} bytes")
     if not raw.strip():

@@ -1,4 +1,4 @@
-"""The `td:PATH[,ply=0|1|2,top=N,within=E,top1=N,within1=E,exact=BOOL,cube=janowski|none]` / `td:builtin` agent.
+"""The `td:PATH[,ply=0|1|2,top=N,within=E,top1=N,within1=E,exact=BOOL,cube=janowski|none,plays=cubeless|cubeful]` agent.
 
 The greedy afterstate player of a TD network, searching 0, 1 or 2 plies with gnubg-style move
 filters (training/td/search.py): `top`/`within` prune after 0-ply (ply 1 defaults: every play;
@@ -9,7 +9,10 @@ schema and checks are training/td/options.py's; `builtin` becomes the shipped fi
 
 With the doubling cube (money play, matches) it doubles, takes, drops and beavers from the network's
 cubeless probabilities through games.backgammon.equity (training/td/cube.py); `cube=none` is the
-simple policy instead: never double, always take. Checker play stays cubeless (the best afterstate).
+simple policy instead: never double, always take. Checker play is cubeless (the best afterstate) unless
+`plays=cubeful`: then every candidate and every leaf of the search is valued with the cube and the score
+(training/td/cubeful.py: Janowski's cubeful equity in money play, the match-winning chance in a match).
+`plays` is no checkpoint default yet, so `td:builtin` (cubeless) keeps its identity.
 """
 
 from __future__ import annotations
@@ -26,11 +29,13 @@ from games.backgammon.equity import decision_word, mover_value
 from games.base import Afterstates
 from training.td.checkpoint import checkpoint_file, load_checkpoint
 from training.td.cube import cube_analysis
+from training.td.cubeful import CubefulValues
 from training.td.heads import Head
 from training.td.lookahead import batch_values, best_index, game_over_payoff
 from training.td.network import TDNetwork
 from training.td.options import (  # noqa: F401 - the options' schema, also read from here
     CUBE_POLICIES,
+    PLAY_VALUES,
     SPEC_OPTIONS,
     TWO_PLY_FILTER,
     agent_options,
@@ -49,16 +54,16 @@ class TDAgent(TurnAgent):
 
     def __init__(
         self, net: TDNetwork, head: Head, ply: int = 0, top: int = 0, seed: int | None = None, cube: str = "janowski",
-        move_filter: MoveFilter | None = None, exact: bool = False,
+        move_filter: MoveFilter | None = None, exact: bool = False, plays: str = "cubeless",
     ):  # fmt: skip
-        self.net, self.head, self.ply, self.cube = net, head, ply, cube
+        self.net, self.head, self.ply, self.cube, self.plays = net, head, ply, cube, plays
         net.exact = exact  # the game's exact values (backgammon: the bear-off database) in every ply
         self.move_filter = move_filter or MoveFilter(top=top)
         self.rng = random.Random(seed)
 
     @classmethod
     def from_spec(cls, game: Game, seed: int | None, arg: str | None, options: dict[str, str]) -> TDAgent:
-        """`td:PATH[,ply=0|1|2,top=N,within=E,top1=N,within1=E,cube=janowski|none]` or `td:builtin`.
+        """`td:PATH[,ply=0|1|2,top=N,within=E,top1=N,within1=E,cube=janowski|none,plays=cubeless|cubeful]` or `td:builtin`.
 
         Options a checkpoint carries (`play_defaults`: the shipped network's search) apply unless given.
         """
@@ -67,9 +72,14 @@ class TDAgent(TurnAgent):
         single_threaded()  # a turn's few afterstates: threaded BLAS only adds contention (15x slower 1-ply here)
         return load_agent(path, game, seed=seed, **opts)
 
+    def cubeful(self, state: State, mover: int) -> CubefulValues | None:
+        """The cube at `state` for a search by `mover` with plays=cubeful (None: cubeless values, or no cube)."""
+        return CubefulValues.at(state, mover, exact=self.net.exact) if self.plays == "cubeful" else None
+
     def equities(self, state: State) -> tuple[list[Turn], np.ndarray]:
         """Every distinct play and its equity for the mover at the deepest ply it reached (-inf: filtered out)."""
-        return search_equities(self.net, self.head, state, self.ply, self.move_filter)
+        cubeful = self.cubeful(state, state.current_player)
+        return search_equities(self.net, self.head, state, self.ply, self.move_filter, cubeful)
 
     def choose(self, state: State) -> tuple[Turn, np.ndarray]:
         """The chosen complete play and every play's equity."""
@@ -107,8 +117,9 @@ class TDAgent(TurnAgent):
         return out
 
     def plays_afterstate_values(self) -> bool:
-        """True at 0-ply: every play is the afterstate of highest network equity (ties aside, which `rng` breaks)."""
-        return self.ply == 0
+        """True at cubeless 0-ply: every play is the afterstate of highest network equity (ties aside, which `rng`
+        breaks); a cubeful player's choice depends on the cube and the score, which those values leave out."""
+        return self.ply == 0 and self.plays == "cubeless"
 
     def evaluate(self, state: State) -> Evaluation:
         """The best play's equity for the mover, and the plays it looked at ranked by equity (as it plays: ply, top).
@@ -122,7 +133,9 @@ class TDAgent(TurnAgent):
             roller = getattr(state, "turn", None)
             if roller not in (0, 1):
                 return None
-            return Evaluation(-afterstate_equity(self.net, self.head, state, 1 - roller, self.ply), unit="equity")
+            cubeful = self.cubeful(state, 1 - roller)
+            value = -afterstate_equity(self.net, self.head, state, 1 - roller, self.ply, cubeful)
+            return Evaluation(value, unit="equity")
         if is_cube_decision(state):
             a = cube_analysis(self.net, self.head, state)
             word = decision_word(state, a)
@@ -130,12 +143,14 @@ class TDAgent(TurnAgent):
                 mover_value(state, a), unit="equity", cube=a.as_dict(), cube_units=a.units, cube_decision=a.decision,
                 top=((cube_action_named(state, word), mover_value(state, a)),),
             )  # fmt: skip
-        ts, eq, plies, final = search_plies(self.net, self.head, state, self.ply, self.move_filter)
+        cubeful = self.cubeful(state, state.current_player)
+        ts, eq, plies, final = search_plies(self.net, self.head, state, self.ply, self.move_filter, cubeful)
         # The searched plays first (best first), then those the filter dropped, deepest ply first.
         order = sorted(range(len(ts)), key=lambda i: (not final[i], -plies[i], -eq[i], i))
         best = order[0]
         if plies[best] < self.ply:  # the 1-ply filter decided: value the choice at the agent's ply, as any play
-            eq[best] = afterstate_equity(self.net, self.head, ts[best].afterstate, state.current_player, self.ply)
+            after = ts[best].afterstate
+            eq[best] = afterstate_equity(self.net, self.head, after, state.current_player, self.ply, cubeful)
             plies[best] = self.ply
         top = tuple((ts[i].actions[0], float(eq[i])) for i in order[:10])
         turns = tuple((tuple(ts[i].actions), float(eq[i])) for i in order)

@@ -1,13 +1,15 @@
 """Afterstates and move choice: every distinct play's afterstate, its equity (0-ply), and 1-ply lookahead.
 
-Deeper search and move filters: training/td/search.py.
+Deeper search and move filters: training/td/search.py. Every value function takes an optional `cubeful`
+(training/td/cubeful.py: the root's cube, `plays=cubeful`): given, leaves and finished games are valued with
+the cube and the score instead of cubelessly, in the same normalised units; None keeps the cubeless values.
 """
 
 from __future__ import annotations
 
 import random
 from collections.abc import Callable, Iterable, Sequence
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -16,6 +18,9 @@ from games.agent import cube_action_named
 from games.base import Afterstates, NoDecisionError, Rolled
 from training.td.heads import Head
 from training.td.network import TDNetwork
+
+if TYPE_CHECKING:  # cubeful.py imports this module
+    from training.td.cubeful import CubefulValues
 
 
 def afterstates(state: State) -> list[Turn]:
@@ -34,9 +39,11 @@ def encode(states: Sequence[State], player: int, encoder: Game | None = None) ->
     return game.observations(states, player).reshape(len(states), -1)
 
 
-def evaluate_afterstates(net: TDNetwork, head: Head, ts: Sequence[Turn], mover: int) -> tuple[np.ndarray, list]:
+def evaluate_afterstates(
+    net: TDNetwork, head: Head, ts: Sequence[Turn], mover: int, cubeful: CubefulValues | None = None
+) -> tuple[np.ndarray, list]:
     """(equity [N] from the mover's view, activations) for every turn's afterstate; exact at terminal ones."""
-    return evaluate_states(net, head, [t.afterstate for t in ts], mover)
+    return evaluate_states(net, head, [t.afterstate for t in ts], mover, cubeful)
 
 
 def game_over_payoff(state: State, player: int) -> float | None:
@@ -55,15 +62,20 @@ def game_over_payoff(state: State, player: int) -> float | None:
     return None
 
 
-def evaluate_states(net: TDNetwork, head: Head, states: Sequence[State], mover: int) -> tuple[np.ndarray, list]:
+def evaluate_states(
+    net: TDNetwork, head: Head, states: Sequence[State], mover: int, cubeful: CubefulValues | None = None
+) -> tuple[np.ndarray, list]:
     """(equity [N] for `mover`, activations) of states `mover` has just made; exact at finished games.
 
     A network trained on the cubeless game reads the first units of a cube game's observation (its
     cubeless part: docs/backgammon.md), so the same network plays money games and matches.
     """
     acts = forward(net, states, mover)
-    eq = head.equity(outputs(acts))
+    out = outputs(acts)  # [N, n]
     rows = range(len(states))
+    if cubeful is not None:
+        return cubeful.values(head, out, states.__getitem__, rows, rows if net.exact else (), mover), acts
+    eq = head.equity(out)
     _exact_rows(head, eq, states.__getitem__, rows, rows if net.exact else (), mover)
     return eq, acts
 
@@ -91,21 +103,28 @@ def _exact_rows(
                 eq[i] = value
 
 
-def evaluate_batch(net: TDNetwork, head: Head, batch: Afterstates, mover: int) -> np.ndarray:
+def evaluate_batch(
+    net: TDNetwork, head: Head, batch: Afterstates, mover: int, cubeful: CubefulValues | None = None
+) -> np.ndarray:
     """Equity [M] for `mover` of every row of an afterstate batch `mover` has made (as `evaluate_states`)."""
-    return batch_values(net, head, batch, mover)[0]
+    return batch_values(net, head, batch, mover, cubeful)[0]
 
 
-def batch_values(net: TDNetwork, head: Head, batch: Afterstates, mover: int) -> tuple[np.ndarray, np.ndarray]:
+def batch_values(
+    net: TDNetwork, head: Head, batch: Afterstates, mover: int, cubeful: CubefulValues | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(equity [M] for `mover`, the network's outputs [M, n]) of every row of an afterstate batch `mover` has
-    made; the equity exact at finished games and, with net.exact, where the game knows the value."""
+    made; the equity exact at finished games and, with net.exact, where the game knows the value (with
+    `cubeful`: the cubeful value instead of the equity; the outputs stay the network's)."""
     if len(batch) == 0:
         return np.zeros(0, dtype=np.float32), np.zeros((0, head.n), dtype=np.float32)
     encoder = net.encoder if net.encoder is not None else batch.state(0).game
     x = batch.observations(encoder, mover).reshape(len(batch), -1)
     out = outputs(_forward_encoded(net, x, batch.position_class))
-    eq = head.equity(out)
     exact = np.flatnonzero(batch.maybe_exact) if net.exact else ()
+    if cubeful is not None:
+        return cubeful.values(head, out, batch.state, np.flatnonzero(batch.maybe_over), exact, mover), out
+    eq = head.equity(out)
     _exact_rows(head, eq, batch.state, np.flatnonzero(batch.maybe_over), exact, mover)
     return eq, out
 
@@ -155,9 +174,14 @@ def outputs(acts: list[np.ndarray] | RaceActs) -> np.ndarray:
     return acts[-1]
 
 
-def reply_equity(net: TDNetwork, head: Head, node: State, mover: int) -> float:
+def reply_equity(net: TDNetwork, head: Head, node: State, mover: int, cubeful: CubefulValues | None = None) -> float:
     """Equity for `mover` of a state where someone is to decide and picks its best 0-ply play."""
-    return replies_equity(net, head, [(1.0, node)], mover)
+    return replies_equity(net, head, [(1.0, node)], mover, cubeful)
+
+
+def terminal_value(head: Head, payoff: float, player: int, cubeful: CubefulValues | None = None) -> float:
+    """`player`'s value of a finished game that paid it `payoff`: the head's equity, or with `cubeful` the cubeful one."""
+    return head.terminal_equity(payoff) if cubeful is None else cubeful.terminal(payoff, player)
 
 
 def past_cube(state: State) -> State:
@@ -168,18 +192,26 @@ def past_cube(state: State) -> State:
     return state
 
 
-def lookahead_equity(net: TDNetwork, head: Head, after: State, mover: int) -> float:
+def lookahead_equity(
+    net: TDNetwork, head: Head, after: State, mover: int, cubeful: CubefulValues | None = None
+) -> float:
     """1-ply: the afterstate's equity for `mover`, averaging the chance outcomes of the opponent's best reply."""
     payoff = game_over_payoff(after, mover)
     if payoff is not None:
-        return head.terminal_equity(payoff)
+        return terminal_value(head, payoff, mover, cubeful)
     after = past_cube(after)
     if after.is_chance():
-        return rolls_equity(net, head, [(1.0, after)], mover)
-    return reply_equity(net, head, after, mover)
+        return rolls_equity(net, head, [(1.0, after)], mover, cubeful)
+    return reply_equity(net, head, after, mover, cubeful)
 
 
-def rolls_equity(net: TDNetwork, head: Head, chances: Sequence[tuple[float, State]], mover: int) -> float:
+def rolls_equity(
+    net: TDNetwork,
+    head: Head,
+    chances: Sequence[tuple[float, State]],
+    mover: int,
+    cubeful: CubefulValues | None = None,
+) -> float:
     """Σ p · q · (equity for `mover` after the best 0-ply play at each outcome q of each chance node p).
 
     The game's `roll_batch` gives every outcome's plays at once (backgammon: as boards, no decision node
@@ -188,10 +220,10 @@ def rolls_equity(net: TDNetwork, head: Head, chances: Sequence[tuple[float, Stat
     single = single_decider_roll([c for _, c in chances])
     if single is None:  # node by node, one pass per player
         nodes = [(p * q, c.apply(o)) for p, c in chances for o, q in c.chance_outcomes()]
-        return replies_equity(net, head, nodes, mover)
+        return replies_equity(net, head, nodes, mover, cubeful)
     rolled, player = single
     batch = rolled.afterstates
-    eq = evaluate_batch(net, head, batch, player)  # [M]
+    eq = evaluate_batch(net, head, batch, player, cubeful)  # [M]: each reply's value for its maker
     best = _node_best(eq, batch.node).tolist()  # [D]
     sign = 1.0 if player == mover else -1.0
     total = 0.0
@@ -213,32 +245,41 @@ def single_decider_roll(chance_nodes: Sequence[State]) -> tuple[Rolled, int] | N
     return (rolled, players.pop()) if len(players) == 1 else None
 
 
-def replies_equity(net: TDNetwork, head: Head, nodes: Sequence[tuple[float, State]], mover: int) -> float:
+def replies_equity(
+    net: TDNetwork,
+    head: Head,
+    nodes: Sequence[tuple[float, State]],
+    mover: int,
+    cubeful: CubefulValues | None = None,
+) -> float:
     """Σ p · (equity for `mover` after the best 0-ply play at node), all replies in one forward pass per player."""
-    total, live = split_finished(head, nodes, mover)
-    for (p, node), (_, eq) in zip(live, best_plays(net, head, [node for _, node in live]), strict=True):
+    total, live = split_finished(head, nodes, mover, cubeful)
+    for (p, node), (_, eq) in zip(live, best_plays(net, head, [node for _, node in live], cubeful), strict=True):
         total += p * (eq if node.current_player == mover else -eq)
     return total
 
 
 def split_finished(
-    head: Head, nodes: Sequence[tuple[float, State]], mover: int
+    head: Head, nodes: Sequence[tuple[float, State]], mover: int, cubeful: CubefulValues | None = None
 ) -> tuple[float, list[tuple[float, State]]]:
     """(Σ p · exact equity for `mover` over the nodes whose game is over, the (p, node) pairs still in play)."""
     total, live = 0.0, []
     for p, node in nodes:
         payoff = game_over_payoff(node, mover)
         if payoff is not None:
-            total += p * head.terminal_equity(payoff)
+            total += p * terminal_value(head, payoff, mover, cubeful)
         else:
             live.append((p, node))
     return total, live
 
 
-def best_plays(net: TDNetwork, head: Head, nodes: Sequence[State]) -> list[tuple[State, float]]:
+def best_plays(
+    net: TDNetwork, head: Head, nodes: Sequence[State], cubeful: CubefulValues | None = None
+) -> list[tuple[State, float]]:
     """For each decision node: (its player's best 0-ply afterstate, that afterstate's equity for the player).
 
-    Every node's afterstates go through the network together, one forward pass per deciding player.
+    Every node's afterstates go through the network together, one forward pass per deciding player. With
+    `cubeful` each player maximises its own cubeful value (the opponent's replies minimise the mover's).
     """
     out: list[tuple[State, float] | None] = [None] * len(nodes)
     groups: dict[int, list[int]] = {}  # player -> the nodes it decides
@@ -246,7 +287,7 @@ def best_plays(net: TDNetwork, head: Head, nodes: Sequence[State]) -> list[tuple
         groups.setdefault(node.current_player, []).append(i)
     for player, idx in groups.items():
         batch = nodes[idx[0]].game.afterstate_batch([nodes[i] for i in idx])
-        eq = evaluate_batch(net, head, batch, player)  # [M]
+        eq = evaluate_batch(net, head, batch, player, cubeful)  # [M]
         for k, j in zip(idx, node_argmax(eq, batch.node).tolist(), strict=True):
             out[k] = (batch.state(j), float(eq[j]))
     return out  # type: ignore[return-value]

@@ -69,7 +69,7 @@ def test_agent_identity_is_the_canonical_spec_not_the_raw_string(tmp_path, capsy
     with Store(old, readonly=True) as store:  # read-only: not migrated, but read under the canonical names
         assert store.agents() == ["mcts:c=1.0,sims=10", "random", "td:builtin,ply=2#0123abcd"]
     with Store(old) as store:
-        assert store.version == SCHEMA_VERSION == 4
+        assert store.version == SCHEMA_VERSION == 5  # v5 (issue 44) added the luck cache
         assert store.agents() == ["mcts:c=1.0,sims=10", "random", "td:builtin,ply=2#0123abcd"]
         assert len(store.games()) == 4  # no game lost
     assert canonical_identity("RandomAgent") == "RandomAgent"  # a name that is no spec stays as it is

@@ -286,7 +286,10 @@ def test_ratings_list_each_pairs_head_to_head(pairs_db, saves):
                 assert p["ppg"] == pytest.approx(statistics.mean(mine), abs=1e-4)
                 se = statistics.stdev(mine) / math.sqrt(len(mine))
                 assert p["ppg_se"] == pytest.approx(se, abs=1e-4)
-    ttt = {(p["a"].split(":")[0], p["b"].split(":")[0]): p for p in client.get("/api/arena/ratings?game=tictactoe").json()["pairs"]}
+    ttt = {
+        (p["a"].split(":")[0], p["b"].split(":")[0]): p
+        for p in client.get("/api/arena/ratings?game=tictactoe").json()["pairs"]
+    }
     assert ttt[("minimax", "random")]["l"] == 0 and ttt[("mcts", "minimax")]["d"] >= 1  # minimax never loses
     bg = client.get("/api/arena/ratings?game=backgammon").json()["pairs"]
     assert any(abs(payoff) > 1 for g in every if g.game == "backgammon" for payoff in g.payoffs)  # points counted

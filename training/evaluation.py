@@ -46,6 +46,10 @@ class MatchSummary:
     losses: int
     points: float  # the candidate's payoffs summed
     losses_by_colour: tuple[int, int] = (0, 0)  # losses with the candidate as player 0 and as player 1
+    # The luck-adjusted ppg and its standard error (backgammon with a luck evaluator: selfplay/arena/luck.py), and
+    # the raw ppg's standard error beside it; None where no luck was taken.
+    luck_ppg: tuple[float, float] | None = None
+    ppg_se: float | None = None
 
     @property
     def games(self) -> int:
@@ -64,7 +68,10 @@ class MatchSummary:
 
     def as_dict(self) -> dict[str, Any]:
         """For metrics.jsonl."""
-        return {"w": self.wins, "d": self.draws, "l": self.losses, "score": self.score, "ppg": self.ppg}
+        out = {"w": self.wins, "d": self.draws, "l": self.losses, "score": self.score, "ppg": self.ppg}
+        if self.luck_ppg is not None:
+            out.update(ppg_se=self.ppg_se, ppg_luck=self.luck_ppg[0], ppg_luck_se=self.luck_ppg[1])
+        return out
 
 
 @dataclass(frozen=True)

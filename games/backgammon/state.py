@@ -733,17 +733,46 @@ class BackgammonState(State):
         if self._player < 0:
             raise ValueError("format_play needs a state where a player is to move")
         mover = self._player
-        pairs = []
-        node = self
-        for a in actions:
-            if node._player != mover:
-                raise ValueError(f"format_play: actions {list(actions)} run past the end of the turn")
-            if a not in node.legal_actions():
-                raise node.illegal(a)
-            s, d = action_source_die(a)
-            pairs.append((s, max(s - d, 0)))
-            node = node.apply(a)
+        pairs = self._whole_play_pairs(actions)
+        if pairs is None:  # not a whole play by the quick check: replay it, so a beginning or an error is as always
+            pairs = []
+            node = self
+            for a in actions:
+                if node._player != mover:
+                    raise ValueError(f"format_play: actions {list(actions)} run past the end of the turn")
+                if a not in node.legal_actions():
+                    raise node.illegal(a)
+                s, d = action_source_die(a)
+                pairs.append((s, max(s - d, 0)))
+                node = node.apply(a)
         return format_moves(pairs, self.boards[1 - mover])
+
+    def _whole_play_pairs(self, actions: Sequence[int]) -> list[tuple[int, int]] | None:
+        """The (from, to) pairs of `actions` if they are a whole legal play from this decision node; None otherwise."""
+        # Replaying a play through `apply` recomputes each intermediate position's legal moves (a depth search in a
+        # double), which made formatting the plays of a 1-1 cost more than finding them. A whole play needs less: its
+        # first move legal here, each later one possible with an unused die (`_sources`), and as many moves as the
+        # turn has (`left`); then each move begins a maximal play where it is made, so each is legal (the fact
+        # `plays()` enumerates by). Anything else (a beginning, an illegal move) goes the slow way, for its errors.
+        left = self._left
+        if len(actions) != left or not left:
+            return None
+        first = actions[0]
+        if type(first) is not int or first not in self.legal_actions():
+            return None
+        me = list(self.boards[self._player])
+        blk = self._blocked_here()
+        dice = list(self.dice)
+        pairs = []
+        for i, a in enumerate(actions):
+            if type(a) is not int or not 0 <= a < PASS:
+                return None
+            s, d = a // 6 + 1, a % 6 + 1
+            if d not in dice or me[0] == 15 or (i and s not in _sources(me, blk, d)):
+                return None
+            dice.remove(d)
+            pairs.append((s, _step(me, s, d)))
+        return pairs
 
     def parse_move(self, text: str) -> list[int]:
         """Actions for a play or its beginning in gnubg notation; NotationError if unreadable, IllegalActionError if illegal."""

@@ -6,11 +6,13 @@ whose (pairing, game index) the store already holds under the schedule's key, or
 the rest are played (in worker processes when asked) and stored as they finish. `Tally`
 counts a pairing's results from its first agent's side. `ArenaEvaluator` is the `evaluate`
 callback the learners receive (training/evaluation.py): it rates a checkpoint against
-opponents through that loop, fits the run's Elo by step and draws the run's Elo plot.
+opponents through that loop, fits the run's Elo by step and draws the run's Elo plot; with `luck` (a reference
+evaluator's spec, backgammon) each match also gets its luck-adjusted ppg ± s.e. (selfplay/arena/luck.py).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
@@ -18,13 +20,15 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from games.agent import Agent
 from games.base import derive_seed
 from games.spec import GameSpec
 from selfplay.arena import ratings
+from selfplay.arena.luck import is_backgammon, make_evaluator, stored_lucks
 from selfplay.arena.match import GameRecord
 from selfplay.arena.plots import plot_curves
 from selfplay.arena.runner import Task, TaskKeys, check_specs, play_tasks, schedule
-from selfplay.arena.stats import ppg_text
+from selfplay.arena.stats import points_per_game, ppg_text
 from selfplay.arena.store import Store, StoredGame
 from training.evaluation import EvalReport, EvalRequest, MatchSummary
 
@@ -163,8 +167,13 @@ class ArenaEvaluator:
         progress: bool = True,
         backend: str = "local",
         ray_address: str | None = None,
+        luck: str | None = None,
     ):
+        if luck and not is_backgammon(game.name):
+            raise ValueError(f"luck-adjusted evaluation is for backgammon, not {game}")
         self.game = game
+        self.luck = luck or None  # the luck's reference evaluator, made on first use
+        self._luck_agent: Agent | None = None
         self.agent_spec = agent_spec  # checkpoint -> the spec it plays as, e.g. "az:PATH,sims=0"
         self.db = Path(db)
         # a run's checkpoints are named iter-N.pt in its checkpoints folder; N is the step
@@ -197,13 +206,35 @@ class ArenaEvaluator:
                     bar.update(1)
                 tally = Tally()
                 by_key = {task_key(t): t for t in tasks}  # a game stored by another schedule counts once, here too
-                for g in store.games_by_key(set(by_key)):
+                played = store.games_by_key(set(by_key))
+                for g in played:
                     t = by_key[g.game_key]  # type: ignore[index]
                     tally.add(t.a_player, g.payoffs, t.pair)
                 matches[opponent.name] = tally.summary(opponent.name)
+                if self.luck is not None:
+                    matches[opponent.name] = self.with_luck(matches[opponent.name], store, played, by_key)
             elo, others = ratings_by_step(store, str(self.game), self.marker, anchor)
         baselines = {a: v[0] for a, v in others.items() if a in anchors}
         if self.plot is not None:
             curves = {self.label: (list(elo), [v[0] for v in elo.values()], [v[1] for v in elo.values()])}
             plot_curves(self.plot, curves, baselines, self.xlabel, "Elo (arena, Bradley-Terry)", self.title)
         return EvalReport(matches, elo, baselines)
+
+    def with_luck(
+        self, summary: MatchSummary, store: Store, played: list[StoredGame], by_key: dict[str | None, Task]
+    ) -> MatchSummary:
+        """`summary` with the candidate's luck-adjusted ppg ± s.e. and the raw ppg's s.e., paired as the games are
+        (a match's payoff is ±1, so its luck in match-winning chance counts twice)."""
+        if self._luck_agent is None:
+            assert self.luck is not None
+            self._luck_agent = make_evaluator(self.luck, self.game.make())
+        lucks = stored_lucks(self._luck_agent, played, store)
+        raw, adjusted, pairs = [], [], []
+        for g in played:
+            t, luck = by_key[g.game_key], lucks[g.id]
+            scale = 2.0 if "match=" in g.game else 1.0
+            raw.append(g.payoffs[t.a_player])
+            adjusted.append(raw[-1] - scale * (luck.luck[t.a_player] - luck.luck[1 - t.a_player]))
+            pairs.append(t.pair)
+        luck_ppg = points_per_game(adjusted, pairs)
+        return dataclasses.replace(summary, luck_ppg=luck_ppg, ppg_se=points_per_game(raw, pairs)[1])

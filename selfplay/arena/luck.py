@@ -105,8 +105,13 @@ def evaluator_game(game: Game) -> Game:
 
 
 def make_evaluator(spec: str, game: Game, seed: int = 0) -> Agent:
-    """The reference evaluator of spec `spec` for `game`'s rolls (made for its cubeless twin, `evaluator_game`)."""
-    return make_agent(spec, evaluator_game(game), seed=seed)
+    """The reference evaluator of spec `spec` for `game`'s rolls (made for its cubeless twin, `evaluator_game`);
+    LuckError at once for an agent that cannot value them (one roll is valued to find out)."""
+    twin = evaluator_game(game)
+    agent = make_agent(spec, twin, seed=seed)
+    start = twin.initial_state()
+    rolls_luck(agent, game_rolls(twin, [start.chance_outcomes()[0][0]], start=start))
+    return agent
 
 
 def evaluator_key(agent: Agent) -> str:
@@ -121,15 +126,15 @@ def _twin(state: State, twin: Game) -> State:
     return BackgammonState(twin, state.boards, CHANCE, state.turn, ())  # type: ignore[attr-defined]
 
 
-def game_rolls(game: Game, actions: Sequence[int], opening: int = 0) -> list[Roll]:
-    """Every roll of a game played from `game`'s start by `actions`, the first `opening` steps (a scheduled opening)
-    left out, with the stake each is valued at."""
+def game_rolls(game: Game, actions: Sequence[int], opening: int = 0, start: State | None = None) -> list[Roll]:
+    """Every roll of a game played from `start` (default `game`'s initial state) by `actions`, the first `opening`
+    steps (a scheduled opening) left out, with the stake each is valued at."""
     twin = evaluator_game(game)
     match = bool(getattr(game, "match_length", 0))
     gammons = getattr(game, "scoring", "gammons") == "gammons"
     jacoby = bool(getattr(game, "jacoby", False))
     out = []
-    state = game.initial_state()
+    state = game.initial_state() if start is None else start
     for i, a in enumerate(actions):
         if state.is_chance() and i >= opening:
             node = _twin(state, twin)
@@ -191,9 +196,15 @@ def rolls_luck(agent: Agent, rolls: Sequence[Roll]) -> np.ndarray:
     return out
 
 
-def game_luck(agent: Agent, game: Game, actions: Sequence[int], opening: int = 0) -> GameLuck:
-    """One game's luck by `agent`: each seat's sum over its own rolls (module docstring)."""
-    return games_luck(agent, [(game, actions, opening)])[0]
+def game_luck(
+    agent: Agent, game: Game, actions: Sequence[int], opening: int = 0, start: State | None = None
+) -> GameLuck:
+    """One game's luck by `agent` from `start` (default the initial state): each seat's sum over its own rolls."""
+    rolls = game_rolls(game, actions, opening, start)
+    sums = [0.0, 0.0]
+    for r, x in zip(rolls, rolls_luck(agent, rolls), strict=True):
+        sums[r.seat] += float(x)
+    return GameLuck((sums[0], sums[1]), len(rolls))
 
 
 def games_luck(
@@ -224,16 +235,18 @@ def games_luck(
 def stored_lucks(
     agent: Agent,
     stored: Iterable[StoredGame],
-    db: str | Path | None = None,
+    db: Store | str | Path | None = None,
     progress: Callable[[int], None] | None = None,
     on_total: Callable[[int], None] | None = None,
 ) -> dict[int, GameLuck]:
-    """{game id: its luck by `agent`} for every stored backgammon game; with `db`, read from and written to its cache
-    (only the games it lacks are valued). `on_total(n)` is told how many games need valuing, before any is."""
+    """{game id: its luck by `agent`} for every stored backgammon game; with `db` (a path, or an open writable
+    Store), read from and written to its cache (only the games it lacks are valued). `on_total(n)` is told how many
+    games need valuing, before any is."""
     wanted = [g for g in stored if is_backgammon(g.game)]
     key = evaluator_key(agent)
     cached: dict[int, tuple[float, float, int]] = {}
-    store = Store(db) if db is not None else None  # writable: the cache is written as it is filled
+    owned = db is not None and not isinstance(db, Store)
+    store = Store(db) if owned else db  # writable: the cache is written as it is filled
     try:
         if store is not None:
             cached = store.lucks(key, [g.id for g in wanted])
@@ -250,7 +263,7 @@ def stored_lucks(
             if store is not None:
                 store.record_lucks(key, [(g.id, *cached[g.id]) for g in chunk])
     finally:
-        if store is not None:
+        if owned and store is not None:
             store.close()
     return {g.id: GameLuck((cached[g.id][0], cached[g.id][1]), cached[g.id][2]) for g in wanted}
 

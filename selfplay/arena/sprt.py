@@ -103,3 +103,52 @@ class SPRT:
         if value >= self.upper:
             return "H1"
         return None
+
+
+@dataclass
+class MeanSPRT:
+    """A sequential test on a mean (the luck-adjusted ppg of colour-swapped pairs): H0 mean = mu0, H1 mean = mu1.
+
+    Each pair gives one value x (the mean of its two games' luck-adjusted results); the model is normal with the
+    variance estimated from the pairs so far (the generalised SPRT, as fishtest's normalised tests do):
+        LLR = n · (mu1 − mu0) · (x̄ − (mu0 + mu1) / 2) / s²
+    with the bounds of `SPRT`. No verdict before `min_pairs` pairs (the variance is not known before).
+    """
+
+    mu0: float = 0.0
+    mu1: float = 0.1
+    alpha: float = 0.05
+    beta: float = 0.05
+    min_pairs: int = 20
+
+    def __post_init__(self) -> None:
+        if not (0 < self.alpha < 1 and 0 < self.beta < 1):
+            raise ValueError("--alpha and --beta must be between 0 and 1")
+        if self.mu1 <= self.mu0:
+            raise ValueError("--ppg1 must be greater than --ppg0")
+        self.values: list[float] = []
+
+    lower = SPRT.lower
+    upper = SPRT.upper
+
+    def add_pair(self, value: float) -> None:
+        """Record one pair's value (its two games' mean luck-adjusted result for A)."""
+        self.values.append(float(value))
+
+    @property
+    def llr(self) -> float:
+        """The current log-likelihood ratio (0 below two pairs or with no spread)."""
+        n = len(self.values)
+        if n < 2:
+            return 0.0
+        x = np.asarray(self.values)
+        var = float(x.var(ddof=1))
+        if var <= 0:
+            return 0.0
+        return n * (self.mu1 - self.mu0) * (float(x.mean()) - (self.mu0 + self.mu1) / 2) / var
+
+    def verdict(self) -> str | None:
+        """'H0', 'H1' or None while undecided (always None before `min_pairs` pairs)."""
+        if len(self.values) < self.min_pairs:
+            return None
+        return SPRT.verdict(self)  # type: ignore[arg-type]

@@ -10,7 +10,8 @@ Run as in docs/results/web.md:
   time of `--moves` POST /api/sessions/ID/move (random legal turns and cube actions), median, 95th percentile and
   max; beside it the same work in-process (`WebSession.move` + `to_json` + `json.dumps`, no HTTP), so what the
   transport adds shows. Two backgammon 1-1 positions with thousands of legal move orders are timed where their cost
-  falls: the answer that lists their turns (opening a session there) and the move played from them.
+  falls: the answer that lists their turns (opening a session there) and the move played from them; `--profile`
+  times the parts of that answer alone (the listing, the move texts, JSON; the full walk of every order beside them) and prints its cProfile.
 - **Paging**: a store of `--games` tic-tac-toe games (synthetic but valid: a few thousand distinct random games,
   stored under different seeds and agent pairs; built once and kept at `--db`), then GET /api/arena/games (first,
   middle and last page, the agent, result and length filters) and /api/arena/ratings, each the median of
@@ -90,10 +91,18 @@ class Client:
         """One request; the time is from sending to the last byte of the answer (the client's parse left out)."""
         data = None if body is None else json.dumps(body).encode()
         headers = {} if data is None else {"Content-Type": "application/json"}
-        t0 = time.perf_counter()
-        self.conn.request(method, path, data, headers)
-        response = self.conn.getresponse()
-        raw = response.read()
+        for attempt in (0, 1):
+            t0 = time.perf_counter()
+            try:
+                self.conn.request(method, path, data, headers)
+                response = self.conn.getresponse()
+                raw = response.read()
+                break
+            except (BrokenPipeError, ConnectionResetError, http.client.RemoteDisconnected):
+                # uvicorn closes a connection idle for 5 s; a browser opens a new one, and so do we (timed anew)
+                self.conn.close()
+                if attempt:
+                    raise
         wall = time.perf_counter() - t0
         kind = response.getheader("Content-Type", "")
         return response.status, json.loads(raw) if "json" in kind else raw, wall
@@ -173,39 +182,46 @@ def many_orders(client: Client, start: str, repeats: int) -> tuple[list[float], 
     return opened, moved, inner, orders, listed
 
 
-def breakdown(start: str) -> dict[str, float]:
-    """Milliseconds of the parts of answering a session at `start`, each timed alone on a fresh position."""
+def breakdown(start: str, repeats: int = 5) -> dict[str, float]:
+    """Milliseconds (median of `repeats`) of the parts of answering a session at `start`, each timed alone on a
+    fresh position (a state caches its legal moves, so a reused one would time nothing)."""
     from selfplay.web.session import WebSession, board_view, turn_listing
 
     game = games.make("backgammon")
-    parts: dict[str, float] = {}
-    t0 = time.perf_counter()
-    games.turns(game.parse_position(start))
-    parts["walk: every order (games.turns)"] = 1000 * (time.perf_counter() - t0)
-    state = game.parse_position(start)
-    t0 = time.perf_counter()
-    _, listed = turn_listing(game, state)
-    parts["turn_listing, all of it"] = 1000 * (time.perf_counter() - t0)
-    state = game.parse_position(start)
-    t0 = time.perf_counter()
-    for turn in listed:
-        state.turn_to_string(turn["actions"])
-    parts[f"of it: turn_to_string of the {len(listed)} plays"] = 1000 * (time.perf_counter() - t0)
-    parts["of it: the rest (squares, sort, dedupe)"] = (
-        parts["turn_listing, all of it"]
-        - parts["walk: every order (games.turns)"]
-        - parts[f"of it: turn_to_string of the {len(listed)} plays"]
-    )
-    t0 = time.perf_counter()
-    board_view(game, state)
-    parts["board_view"] = 1000 * (time.perf_counter() - t0)
-    ws = WebSession.create("parts", "backgammon", opponent="human", seed=0, start=start)
-    answer = ws.to_json()
-    t0 = time.perf_counter()
-    text = json.dumps(answer)
-    parts[f"json.dumps of the answer ({len(text) / 1024:.0f} KiB)"] = 1000 * (time.perf_counter() - t0)
-    ws.close()
-    return parts
+    listed = turn_listing(game, game.parse_position(start))[1]
+    answer = WebSession.create("parts", "backgammon", opponent="human", seed=0, start=start).to_json()
+    size = len(json.dumps(answer)) / 1024
+
+    def walk() -> None:
+        games.turns(game.parse_position(start))
+
+    def listing() -> None:
+        turn_listing(game, game.parse_position(start))
+
+    def texts() -> None:
+        state = game.parse_position(start)
+        for turn in listed:
+            state.turn_to_string(turn["actions"])
+
+    parts = {
+        "the answer in-process (create + to_json + dumps)": lambda: json.dumps(
+            WebSession.create("parts", "backgammon", opponent="human", seed=0, start=start).to_json()
+        ),
+        "  of it: turn_listing (all of the session's work)": listing,
+        f"    of it: turn_to_string of the {len(listed)} plays": texts,
+        "  (for comparison: the walk of every order, games.turns, which the listing no longer does)": walk,
+        f"  of it: json.dumps of the answer ({size:.0f} KiB)": lambda: json.dumps(answer),
+        "  of it: board_view": lambda: board_view(game, game.parse_position(start)),
+    }
+    out = {}
+    for name, work in parts.items():
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            work()
+            times.append(1000 * (time.perf_counter() - t0))
+        out[name] = statistics.median(times)
+    return out
 
 
 def profile_listing(start: str, top: int = 12) -> str:
@@ -393,9 +409,12 @@ def run(args: argparse.Namespace) -> int:
                     note = f"{orders:,} orders, {listed:,} turns listed ({start})"
                     out["moves"].append(summary(f"{label}: answer listing it", opened, inner, note))
                     out["moves"].append(summary(f"{label}: move from it", moved))
-                    if args.profile:
-                        out["profile"][start] = {"parts_ms": breakdown(start), "cprofile": profile_listing(start)}
                 client.close()
+        if (
+            args.profile and args.only != "paging"
+        ):  # after the timings, so they run with no profiler and no extra garbage about
+            for _, start in MANY_ORDERS:
+                out["profile"][start] = {"parts_ms": breakdown(start), "cprofile": profile_listing(start)}
     if args.json:
         print(json.dumps({**out, "moves": [asdict(t) for t in out["moves"]],
                           "paging": [asdict(t) for t in out["paging"]]}, indent=2))  # fmt: skip
@@ -426,5 +445,5 @@ def print_table(out: dict[str, Any]) -> None:
     for start, found in out["profile"].items():
         print(f"where the time of answering {start} goes (ms, each part timed alone):")
         for part, ms in found["parts_ms"].items():
-            print(f"  {part:<50} {ms:8.1f}")
+            print(f"  {part:<56} {ms:8.1f}")
         print(found["cprofile"])

@@ -5,6 +5,7 @@
     selfplay arena --game backgammon,cube=money --agents td:builtin gnubg:ply=0 --games 1000
     selfplay arena --game backgammon --match 7 --agents td:builtin gnubg:ply=0 --games 200
     selfplay arena sprt mcts:sims=400 mcts:sims=200 --game tictactoe --elo0 0 --elo1 50
+    selfplay arena sprt td:builtin,ply=0 pubeval --game backgammon --luck --ppg0 0 --ppg1 0.1
     selfplay arena export --pdn out.pdn
     selfplay arena export --mat out.mat --game backgammon,match=7
 `run` is the default mode, so `selfplay arena --game ...` plays a round robin or gauntlet. `--game`
@@ -30,9 +31,13 @@ from selfplay.agents import canonical_spec
 from selfplay.arena import ratings
 from selfplay.arena.evaluate import Tally, play_scheduled
 from selfplay.arena.export import export_records
+from selfplay.arena.luck import DEFAULT_AGENT as LUCK_AGENT
+from selfplay.arena.luck import games_luck, is_backgammon, make_evaluator
 from selfplay.arena.mat_export import mat_sessions, write_sessions
+from selfplay.arena.match import GameRecord
 from selfplay.arena.runner import (
     RAY_CHUNK,
+    Task,
     TaskKeys,
     canonical_specs,
     check_specs,
@@ -42,7 +47,7 @@ from selfplay.arena.runner import (
     run_key,
     schedule,
 )
-from selfplay.arena.sprt import SPRT
+from selfplay.arena.sprt import SPRT, MeanSPRT
 from selfplay.arena.stats import HeadToHead
 from selfplay.arena.store import Store
 from selfplay.commands.gamearg import add_game_argument
@@ -85,6 +90,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     sprt_p.add_argument("--alpha", type=RATE, default=0.05, help="false-positive rate (default 0.05)")
     sprt_p.add_argument("--beta", type=RATE, default=0.05, help="false-negative rate (default 0.05)")
     sprt_p.add_argument("--max-pairs", type=int, default=20000, help="stop undecided after this many pairs")
+    sprt_p.add_argument("--luck", action="store_true",
+                        help="backgammon: test the luck-adjusted ppg of the pairs (H0 ppg0, H1 ppg1) instead of Elo")  # fmt: skip
+    sprt_p.add_argument("--luck-agent", default=None, metavar="SPEC",
+                        help=f"with --luck: the luck's reference evaluator (default {LUCK_AGENT})")  # fmt: skip
+    sprt_p.add_argument("--ppg0", type=ELO, default=None, help="with --luck: A's ppg under H0 (default 0)")
+    sprt_p.add_argument("--ppg1", type=ELO, default=None, help="with --luck: A's ppg under H1 (default 0.1)")
     sprt_p.set_defaults(func=run_sprt)
 
     export_p = modes.add_parser("export", help="export stored games (checkers: PDN; backgammon: gnubg .mat)")
@@ -284,13 +295,31 @@ def run_sprt(args: argparse.Namespace) -> int:
     if args.max_pairs < 1:
         raise ValueError("--max-pairs must be >= 1")
     ex = capped(ex, 2 * args.max_pairs)
-    test = SPRT(args.elo0, args.elo1, args.alpha, args.beta)
+    if not args.luck and (args.luck_agent is not None or args.ppg0 is not None or args.ppg1 is not None):
+        raise ValueError("--luck-agent, --ppg0 and --ppg1 need --luck")
+    if args.luck and not is_backgammon(str(spec)):
+        raise ValueError(f"--luck is for backgammon; --game is {spec}")
+    ppg0, ppg1 = (0.0 if args.ppg0 is None else args.ppg0), (0.1 if args.ppg1 is None else args.ppg1)
+    test: SPRT | MeanSPRT = (MeanSPRT(ppg0, ppg1, args.alpha, args.beta) if args.luck
+                             else SPRT(args.elo0, args.elo1, args.alpha, args.beta))  # fmt: skip
     mode, k = parse_openings(args.openings)
     identities = check_specs(spec, [args.agent_a, args.agent_b])
     game = spec.make()
-    key = run_key("sprt", str(spec), args.agent_a, args.agent_b, args.seed, args.openings, args.elo0, args.elo1)
-    print(f"SPRT {args.agent_a} vs {args.agent_b} on {spec}: H0 elo={args.elo0:g}, H1 elo={args.elo1:g}, "
+    evaluator = make_evaluator(args.luck_agent or LUCK_AGENT, game) if args.luck else None
+    hypotheses = ("luck", ppg0, ppg1) if args.luck else (args.elo0, args.elo1)
+    key = run_key("sprt", str(spec), args.agent_a, args.agent_b, args.seed, args.openings, *hypotheses)
+    what = (f"luck-adjusted ppg (luck by {args.luck_agent or LUCK_AGENT}): H0 ppg={ppg0:g}, H1 ppg={ppg1:g}"
+            if args.luck else f"H0 elo={args.elo0:g}, H1 elo={args.elo1:g}")  # fmt: skip
+    print(f"SPRT {args.agent_a} vs {args.agent_b} on {spec}: {what}, "
           f"alpha={args.alpha:g} beta={args.beta:g}; LLR bounds ({test.lower:.2f}, {test.upper:.2f})")  # fmt: skip
+
+    def adjusted(task: Task, record: GameRecord) -> float:
+        """A's luck-adjusted result of one game (points; a match: its payoff ±1, the MWC luck counted twice)."""
+        assert evaluator is not None
+        a = task.a_player
+        luck = games_luck(evaluator, [(game, record.actions, len(record.opening))])[0]
+        scale = 2.0 if getattr(game, "match_length", 0) else 1.0
+        return record.payoffs[a] - scale * (luck.luck[a] - luck.luck[1 - a])
 
     def tasks():
         for i in range(2 * args.max_pairs):
@@ -307,11 +336,12 @@ def run_sprt(args: argparse.Namespace) -> int:
         results = play_scheduled(store, key, tasks(), *ex, identities=identities)
         try:
             for task, record in results:
-                s = Tally().add(task.a_player, record.payoffs)
+                s = adjusted(task, record) if evaluator is not None else Tally().add(task.a_player, record.payoffs)
                 if task.pair in halves:
-                    test.add_pair(halves.pop(task.pair) + s)
+                    test.add_pair(halves.pop(task.pair) + s if evaluator is None else (halves.pop(task.pair) + s) / 2)
                     bar.update(1)
-                    bar.set_postfix_str(f"LLR {test.llr:+.2f} ({test.lower:.2f}, {test.upper:.2f}) pairs {test.counts}")
+                    counts = f"pairs {test.counts}" if isinstance(test, SPRT) else f"pairs {len(test.values)}"
+                    bar.set_postfix_str(f"LLR {test.llr:+.2f} ({test.lower:.2f}, {test.upper:.2f}) {counts}")
                     verdict = test.verdict()
                     if verdict is not None:
                         break
@@ -319,6 +349,8 @@ def run_sprt(args: argparse.Namespace) -> int:
                     halves[task.pair] = s
         finally:
             results.close()
+    if isinstance(test, MeanSPRT):
+        return _luck_verdict(args, test, verdict, ppg0, ppg1)
     n_pairs = sum(test.counts)
     print(f"pairs {n_pairs} (pentanomial 0/½/1/1½/2 = {'/'.join(map(str, test.counts))}), LLR {test.llr:+.3f}")
     if verdict == "H1":
@@ -329,6 +361,22 @@ def run_sprt(args: argparse.Namespace) -> int:
         print(f"verdict: H0 accepted — {args.agent_a} is not {args.elo1:g} Elo stronger (about {args.elo0:g} or less)")
     else:
         print(f"verdict: undecided after {n_pairs} pairs (--max-pairs)")
+    return 0
+
+
+def _luck_verdict(args: argparse.Namespace, test: MeanSPRT, verdict: str | None, ppg0: float, ppg1: float) -> int:
+    """Print a luck-adjusted SPRT's pairs, mean and verdict."""
+    x = test.values
+    n = len(x)
+    mean = sum(x) / n if n else 0.0
+    se = (sum((v - mean) ** 2 for v in x) / (n - 1) / n) ** 0.5 if n > 1 else float("nan")
+    print(f"pairs {n}, luck-adjusted ppg {mean:+.3f} ± {se:.3f}, LLR {test.llr:+.3f}")
+    if verdict == "H1":
+        print(f"verdict: H1 accepted — {args.agent_a} wins about {ppg1:g} ppg or more against {args.agent_b}")
+    elif verdict == "H0":
+        print(f"verdict: H0 accepted — {args.agent_a} does not win {ppg1:g} ppg (about {ppg0:g} or less)")
+    else:
+        print(f"verdict: undecided after {n} pairs (--max-pairs)")
     return 0
 
 

@@ -162,6 +162,7 @@ def make_evaluator(game: Game, cfg: Any, out: Path, db: str | Path | None, progr
         GameSpec.of(game), lambda path: f"td:{path}{ply}", db=db or out / "arena.sqlite", checkpoints=out / "checkpoints",
         plot=out / "elo.png", title=f"{game.name}: TD run {out.name}", label=f"td network{ply and ', 1-ply'}",
         xlabel="games", progress=progress, backend=cfg.backend, ray_address=cfg.ray_address or None,
+        luck=cfg.eval_luck or None,
     )  # fmt: skip
 
 

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import io
 import time
+from collections.abc import Hashable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import games
 from games import State
@@ -83,36 +84,58 @@ def turn_steps(game: games.Game, state: State, actions: tuple[int, ...] | list[i
     return out
 
 
-def turn_listing(game: games.Game, state: State) -> tuple[list[games.Turn], list[dict[str, Any]]]:
-    """(every legal whole turn from `state`, as `games.turns`; one {"actions", "text", "steps"} per distinct result).
+class TurnListing(NamedTuple):
+    """The legal whole turns from a position, as the session needs them (`turn_listing`)."""
 
-    One walk of the turn's tree: each intermediate position is made once, so the squares of its moves are read
-    where its legal moves are already known (a backgammon 1-1 has thousands of orders of a few hundred plays).
-    """
+    plays: list[games.Turn]  # one per distinct result: its first order of actions, as games.turns(distinct=True)
+    listed: list[dict[str, Any]]  # the answer's "turns": {"actions", "text", "steps"} of each play
+    orders: int  # how many orders of actions there are in all (len(games.turns(state)))
+    results: frozenset[Hashable]  # the plays' afterstate keys: a move in any order must reach one of them
+
+
+def turn_listing(game: games.Game, state: State) -> TurnListing:
+    """Every legal whole turn from `state`, one per distinct result (its first order), by a transposition-merged walk."""
+    # The walk goes depth by depth, each position's actions in increasing order, so each depth's partial turns come
+    # in lexicographic order. A partial turn reaching a position already reached at the same depth is not expanded
+    # again: every continuation from one position is the same, and the earlier order is the smaller, so the first
+    # order of each result (what games.turns(state, distinct=True) keeps) goes through the partial turns kept. Each
+    # distinct intermediate position is expanded once (a backgammon 1-1: thousands of orders, a few hundred plays).
     if state.is_terminal() or state.is_chance():
-        return [], []
+        return TurnListing([], [], 0, frozenset())
     mover = state.current_player
-    found: list[tuple[tuple[int, ...], State, tuple]] = []  # (actions, afterstate, steps)
-    stack: list[tuple[tuple[int, ...], State, tuple]] = [((), state, ())]
-    while stack:
-        prefix, node, steps = stack.pop()
-        children = []
-        for action in node.legal_actions():
-            child = node.apply(action)
-            here = (*steps, squares(game, node, action))
-            if child.current_player == mover:
-                children.append((prefix + (action,), child, here))
-            else:
-                found.append((prefix + (action,), child, here))
-        stack.extend(reversed(children))
-    found.sort(key=lambda t: t[0])
-    listed, seen = [], set()
-    for actions, after, steps in found:
-        key = after.key()
-        if key not in seen:  # the first order of each distinct play, as games.turns(distinct=True) keeps it
-            seen.add(key)
-            listed.append({"actions": list(actions), "text": state.turn_to_string(actions), "steps": list(steps)})
-    return [games.Turn(actions, after) for actions, after, _ in found], listed
+    # A partial turn: [actions, position, steps, how many orders reach the position at this depth].
+    level: list[list[Any]] = [[(), state, (), 1]]
+    best: dict[Hashable, tuple[tuple[int, ...], State, tuple]] = {}  # result key -> its first order
+    orders = 0
+    while level:
+        nxt: list[list[Any]] = []
+        seen: dict[Hashable, list[Any]] = {}
+        for prefix, node, steps, count in level:
+            for action in sorted(node.legal_actions()):
+                child = node.apply(action)
+                key = child.key()
+                if child.current_player == mover:
+                    merged = seen.get(key)
+                    if merged is not None:  # a transposition of an earlier (smaller) order at this depth
+                        merged[3] += count
+                        continue
+                    seen[key] = item = [(*prefix, action), child, (*steps, squares(game, node, action)), count]
+                    nxt.append(item)
+                    continue
+                orders += count
+                actions = (*prefix, action)
+                kept = best.get(key)
+                # Within a depth the first order found is the smallest; across depths compare (0, 5) < (1,).
+                if kept is None or actions < kept[0]:
+                    best[key] = (actions, child, (*steps, squares(game, node, action)))
+        level = nxt
+    found = sorted(best.values(), key=lambda t: t[0])
+    plays = [games.Turn(actions, after) for actions, after, _ in found]
+    listed = [
+        {"actions": list(actions), "text": state.turn_to_string(actions), "steps": list(steps)}
+        for actions, _, steps in found
+    ]
+    return TurnListing(plays, listed, orders, frozenset(best))
 
 
 def check_save_name(name: object) -> str:
@@ -137,7 +160,7 @@ class WebSession:
         self.log = log
         self.mode = mode  # "play" or "watch"
         self.last: dict[str, Any] | None = None  # the last turn played: {"text", "steps"}
-        self._legal: tuple | None = None  # (len(steps), state, every legal turn, the listing) at a human decision
+        self._legal: tuple[int, State, TurnListing] | None = None  # (len(steps), state, its listing) at a decision
         self._over_said = False
         # The per-game set-up of `PlaySession.play_one`, whose loop the requests replace.
         play.state = play.start if play.start is not None else play.game.initial_state()
@@ -210,12 +233,12 @@ class WebSession:
             seat = play.seats[self.state.current_player]
             if not seat.human:
                 break
-            options = self.legal_turns()
-            if len(options) == 1:  # forced: not a decision, so undo goes back past it (as the terminal)
-                turn_start = self.state
-                text = turn_start.turn_to_string(options[0].actions)
+            listing = self._listing()
+            if listing.orders == 1:  # forced (one order in all, as games.turns): not a decision, so undo goes back
+                turn_start, only = self.state, listing.plays[0].actions  # past it (as the terminal)
+                text = turn_start.turn_to_string(only)
                 play.say(f"{seat.name}: only one legal move, played for you: {text}")
-                self._play(options[0].actions, f"{seat.name} plays {text}")
+                self._play(only, f"{seat.name} plays {text}")
                 continue
             if not play.turn_starts or play.turn_starts[-1] != len(play.steps):
                 play.turn_starts.append(len(play.steps))
@@ -225,14 +248,29 @@ class WebSession:
             self._over_said = True
 
     def legal_turns(self) -> list[games.Turn]:
-        """Every legal whole turn from here (each order of the same checker moves too), computed once per position."""
-        return self._listing()[0]
+        """Every legal order of every whole turn from here (`games.turns`, walked anew), for callers that count them."""
+        return games.turns(self.state)  # the session itself needs only `_listing` (`selfplay bench web` counts these)
 
-    def _listing(self) -> tuple[list[games.Turn], list[dict[str, Any]]]:
+    def _listing(self) -> TurnListing:
         """`turn_listing` of the current position, kept until the position changes."""
         if self._legal is None or self._legal[0] != len(self.play.steps) or self._legal[1] is not self.state:
-            self._legal = (len(self.play.steps), self.state, *turn_listing(self.play.game, self.state))
-        return self._legal[2], self._legal[3]
+            self._legal = (len(self.play.steps), self.state, turn_listing(self.play.game, self.state))
+        return self._legal[2]
+
+    def accepts(self, actions: tuple[int, ...] | list[int]) -> bool:
+        """Whether `actions`, in whatever order, are a legal whole turn from here (reaching a listed play's result)."""
+        # Each action must be legal where it is played and the turn must end with the last one (not before): a
+        # legal order reaches a listed result, and the key check keeps out a partial turn.
+        state = self.state
+        mover, node = state.current_player, state
+        for a in actions:
+            if node.current_player != mover:  # the turn ended before these actions did
+                return False
+            try:
+                node = node.apply(a)
+            except games.IllegalActionError:
+                return False
+        return node.current_player != mover and node.key() in self._listing().results
 
     def _play(self, actions: tuple[int, ...], text: str) -> None:
         """Apply a whole turn with the terminal's bookkeeping (the last move marked unless it ended a match's game)."""
@@ -251,13 +289,13 @@ class WebSession:
         if not isinstance(actions, list | tuple) or not actions or not all(type(a) is int for a in actions):
             raise SessionInputError('move takes {"actions": [int, ...]}: one of the session\'s turns or cube actions')
         state, seat = self.state, self.play.seats[self.state.current_player]
-        legal = {t.actions for t in self.legal_turns()}
-        if tuple(actions) not in legal:
+        if not self.accepts(actions):
             if is_cube_decision(state):
                 words = ", ".join(f"{a} ({state.action_to_string(a)})" for a in state.legal_actions())
                 raise SessionInputError(f"{actions} is not a legal cube action here; legal: {words}")
             raise SessionInputError(
-                f"{actions} is not a legal whole turn here: give the actions of one of the {len(legal)} legal turns"
+                f"{actions} is not a legal whole turn here: give the actions of one of the"
+                f" {self._listing().orders} legal turns"
                 ' (the session\'s "turns", any order of the same moves)'
             )
         if is_cube_decision(state):
@@ -380,8 +418,7 @@ class WebSession:
             finally:
                 play.stdout = captured
             return {"lines": lines, "best": {"actions": [first], "steps": [None]}}
-        legal = {t.actions for t in self.legal_turns()}
-        if info is not None and info.turns and tuple(info.turns[0][0]) in legal:
+        if info is not None and info.turns and self.accepts(list(info.turns[0][0])):
             ranked: dict[str, tuple[float, str]] = {}
             plies = info.turn_plies or (None,) * len(info.turns)
             for (actions, score), ply in zip(info.turns, plies, strict=True):  # best first; one line per move text
@@ -455,7 +492,7 @@ class WebSession:
             if is_cube_decision(state):
                 cube_actions = [{"action": a, "text": state.action_to_string(a)} for a in state.legal_actions()]
             else:
-                turns = self._listing()[1]  # one per distinct result: another order of its moves is accepted too
+                turns = self._listing().listed  # one per distinct result: another order of its moves is accepted too
         view = board_view(game, state)
         return {
             "id": self.id,

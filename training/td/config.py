@@ -63,6 +63,9 @@ class TDConfig:
     """agent specs played at every evaluation"""
     eval_ply: int = 0
     """lookahead of the evaluated agent (0 or 1)"""
+    eval_luck: str = ""
+    """backgammon: the reference evaluator of each evaluation game's luck (e.g. td:builtin,ply=0), for the
+    luck-adjusted ppg ± s.e. beside the raw one in metrics.jsonl (`_ppg_luck`, `_ppg_luck_se`); '' for none"""
     workers: int = 1
     """self-play processes (Ray tasks with backend=ray); > 1: each plays sync_games games on its own copy of the network, then the copies are merged (sync_merge)"""
     sync_games: int = 100

@@ -61,6 +61,9 @@ def match_metrics(cfg: TDConfig, report: EvalReport) -> dict[str, float]:
         row[f"{key}_ppg"] = m.points / n
         row[f"{key}_losses_p0"] = m.losses_by_colour[0]
         row[f"{key}_losses_p1"] = m.losses_by_colour[1]
+        if m.luck_ppg is not None:  # eval_luck: the luck-adjusted ppg (the same expectation, a smaller error)
+            row[f"{key}_ppg_se"] = float("nan") if m.ppg_se is None else m.ppg_se
+            row[f"{key}_ppg_luck"], row[f"{key}_ppg_luck_se"] = m.luck_ppg
     row["score"] = float(np.mean([row[f"{label(s)}_score"] for s in cfg.eval_opponents]))
     return row
 

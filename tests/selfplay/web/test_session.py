@@ -199,9 +199,11 @@ def test_the_turn_listing_is_games_turns_with_one_line_per_distinct_play():
         if state.is_chance():
             state = state.apply(sample_outcome(state, rng))
             continue
-        every, listed = turn_listing(game, state)
-        assert [t.actions for t in every] == [t.actions for t in games.turns(state)]
-        assert [tuple(t["actions"]) for t in listed] == [t.actions for t in games.turns(state, distinct=True)]
+        plays, listed, orders, _ = turn_listing(game, state)
+        every = games.turns(state)
+        assert orders == len(every)
+        assert [t.actions for t in plays] == [t.actions for t in games.turns(state, distinct=True)]
+        assert [tuple(t["actions"]) for t in listed] == [t.actions for t in plays]
         assert all(len(t["steps"]) == len(t["actions"]) for t in listed)
         state = rng.choice(every).afterstate
         checked += 1

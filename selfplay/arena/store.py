@@ -125,9 +125,12 @@ MIGRATIONS: dict[int, list[str | Callable[[sqlite3.Connection], None]]] = {
         _canonical_agents_and_keys,
         "CREATE UNIQUE INDEX games_by_key ON games (game_key)",
     ],
-    # v5 (issue 44): a cache of each game's luck by a reference evaluator (selfplay/arena/luck.py), so a luck-adjusted
-    # table costs the evaluator's time once per game and evaluator. Only a table is added: the games are untouched.
+    # v5 (issues 44, 46): a cache of each game's luck by a reference evaluator (selfplay/arena/luck.py), so a
+    # luck-adjusted table costs the evaluator's time once per game and evaluator; and the index of a game's stored
+    # games in id order, so a page (`Store.page`, the web arena) steps through the index instead of sorting every
+    # matching row (100,000 games: the last page 535 -> ~20 ms). Only a table and an index: the games are untouched.
     5: [
+        "CREATE INDEX games_by_game_id ON games (game, id) WHERE duplicate_of IS NULL",
         """CREATE TABLE luck (
             game_id INTEGER NOT NULL REFERENCES games (id),
             evaluator TEXT NOT NULL,
@@ -325,10 +328,16 @@ class Store:
         """Stored games, oldest first, optionally of one game, one agent (either colour) or one run."""
         return list(self.iter_games(game, agent, run))
 
+    def results(self, game: str | None = None) -> list[StoredGame]:
+        """Stored games as games() gives them but without their move lists (opening, moves, actions, players and
+        move times empty): what rating fits and tallies read, at a fraction of the cost (100,000 games: the JSON of
+        the moves is most of the time and memory)."""
+        return list(self.iter_games(game, light=True))
+
     def iter_games(
-        self, game: str | None = None, agent: str | None = None, run: str | None = None
+        self, game: str | None = None, agent: str | None = None, run: str | None = None, light: bool = False
     ) -> Iterator[StoredGame]:
-        """Like games(), lazily."""
+        """Like games(), lazily (`light`: without the move lists, as `results`)."""
         self.flush()
         where, args = self._current(), []
         if game is not None:
@@ -341,6 +350,9 @@ class Store:
             where.append("run = ?")
             args.append(run)
         columns = self._columns()
+        if light:  # the move lists read as empty JSON arrays: nothing of them leaves the database
+            heavy = ("opening", "moves", "actions", "players", "move_seconds")
+            columns = ", ".join("'[]'" if c.strip() in heavy else c for c in columns.split(", "))
         sql = (
             f"SELECT {columns} FROM games"
             + (" WHERE " + " AND ".join(where) if where else "")

@@ -72,7 +72,7 @@ def ratings_json(db: Path | None, game: str | None) -> dict[str, Any]:
         with _cache_lock:
             if key in _ratings_cache:
                 return _ratings_cache[key]
-        stored = store.games(game=name)
+        stored = store.results(name)  # agents and results only: no move lists
         table = ratings.fit(store, name, games=stored)
         names = game_names(store)
     # Points per game only where a game is worth more than a win (backgammon's gammons, the cube): elsewhere it
@@ -124,7 +124,7 @@ def plot_png(db: Path | None, game: str | None) -> bytes:
     """The rating plot of one game (`selfplay ratings --plot`), as PNG bytes (drawn into a temporary file)."""
     with open_store(db) as store:
         name = chosen_game(store, game)
-        stored = store.games(game=name)
+        stored = store.results(name)  # agents and results only: no move lists
         table = ratings.fit(store, name, games=stored)
         with tempfile.TemporaryDirectory(prefix="selfplay-plot-") as folder, _plot_lock:
             path = Path(folder) / "ratings.png"

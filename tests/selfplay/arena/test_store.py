@@ -198,3 +198,30 @@ def test_page_counts_filters_and_pages_in_sql(tmp_path):
         assert store.page(game="checkers") == (0, [])
         with pytest.raises(ValueError, match="give 1-0, 0-1 or 1/2-1/2"):
             store.page(result="won")
+
+
+def test_results_are_the_games_without_their_move_lists(tmp_path):
+    with Store(tmp_path / "a.sqlite") as store:
+        for seed in range(4):
+            store.record(play_game(GAME, (MinimaxAgent(0), RandomAgent(seed)), seed=seed))
+        full, light = store.games(game="tictactoe"), store.results("tictactoe")
+    assert [g.id for g in light] == [g.id for g in full]
+    for a, b in zip(full, light, strict=True):
+        assert (b.agents, b.payoffs, b.result, b.pair, b.run, b.seed) == (
+            a.agents,
+            a.payoffs,
+            a.result,
+            a.pair,
+            a.run,
+            a.seed,
+        )
+        assert a.actions and b.actions == [] and b.moves == [] and b.players == [] and b.move_seconds == []
+
+
+def test_pages_use_the_index_of_a_games_stored_games_in_id_order(tmp_path):
+    with Store(tmp_path / "a.sqlite") as store:
+        plan = store.conn.execute(
+            "EXPLAIN QUERY PLAN SELECT id FROM games WHERE duplicate_of IS NULL AND game = ? ORDER BY id LIMIT 5",
+            ("tictactoe",),
+        ).fetchall()
+    assert any("games_by_game_id" in row[-1] for row in plan) and not any("TEMP B-TREE" in row[-1] for row in plan)

@@ -305,6 +305,7 @@ class MatchScore:
         return self.crawford or self.post_crawford
 
 
+@lru_cache(maxsize=1 << 12)  # a pure table lookup, asked ~50 times per leaf by cubeful checker play's search
 def _outcome_mwc(met: MatchEquityTable, score: MatchScore, points: int) -> float:
     """The player's MWC after this game ends with `points` to the player (< 0: to the opponent)."""
     post = score.next_post_crawford

@@ -140,12 +140,12 @@ def action_source_die(action: int) -> tuple[int, int]:
 # mover's options within a turn: a hit removes a blot, and blots block nothing.
 
 
-def _blocked(op: Sequence[int]) -> tuple[bool, ...]:
+def blocked_points(op: Sequence[int]) -> tuple[bool, ...]:
     """blk[t]: the mover's point t (1..24) is held by two or more opposing checkers; [26]."""
     return (False,) + tuple(op[25 - t] >= 2 for t in range(1, 25)) + (False,)
 
 
-def _sources(me: Sequence[int], blk: Sequence[bool], d: int, top: int = 25) -> list[int]:
+def move_sources(me: Sequence[int], blk: Sequence[bool], d: int, top: int = 25) -> list[int]:
     """Points (descending, at most `top`) from which a checker can move with die `d`."""
     if me[25]:
         return [25] if not blk[25 - d] else []
@@ -189,7 +189,7 @@ def _can_move(me: Sequence[int], blk: Sequence[bool], d: int) -> bool:
     return any(me[1:d])
 
 
-def _step(me: list[int], s: int, d: int) -> int:
+def step_checker(me: list[int], s: int, d: int) -> int:
     """Move one checker from s with d in place; returns the landing index (0 = off)."""
     t = s - d
     if t < 0:
@@ -202,10 +202,10 @@ def _step(me: list[int], s: int, d: int) -> int:
 def _depth(me: list[int], blk: Sequence[bool], d: int, k: int, top: int = 25) -> int:
     """The most checker moves (at most k) playable with die d, sources non-increasing."""
     best = 0
-    for s in _sources(me, blk, d, top):
+    for s in move_sources(me, blk, d, top):
         if k == 1:
             return 1
-        t = _step(me, s, d)
+        t = step_checker(me, s, d)
         r = 1 + _depth(me, blk, d, k - 1, s)
         me[t] -= 1
         me[s] += 1
@@ -491,7 +491,7 @@ class BackgammonState(State):
     def after_roll(cls, game: Backgammon, boards: tuple, player: int, d1: int, d2: int) -> BackgammonState:
         """The decision node of `player` with a fresh roll d1-d2 (PASS the only action if none plays)."""
         me, op = boards[player], boards[1 - player]
-        blk = _blocked(op)
+        blk = blocked_points(op)
         hi, lo = (d1, d2) if d1 >= d2 else (d2, d1)
         m = list(me)
         if hi == lo:
@@ -502,8 +502,8 @@ class BackgammonState(State):
             dice = (hi, lo)
             firsts = []
             for a, b in ((hi, lo), (lo, hi)):
-                for s in _sources(m, blk, a):
-                    t = _step(m, s, a)
+                for s in move_sources(m, blk, a):
+                    t = step_checker(m, s, a)
                     if _can_move(m, blk, b):
                         firsts.append((s - 1) * 6 + a - 1)
                     m[t] -= 1
@@ -512,10 +512,10 @@ class BackgammonState(State):
                 left, legal = 2, sorted(firsts)
             else:
                 left = 1
-                srcs = _sources(m, blk, hi)
+                srcs = move_sources(m, blk, hi)
                 die = hi
                 if not srcs:
-                    srcs, die = _sources(m, blk, lo), lo
+                    srcs, die = move_sources(m, blk, lo), lo
                 legal = sorted((s - 1) * 6 + die - 1 for s in srcs) or [PASS]
                 if not srcs:
                     left = 0
@@ -561,12 +561,12 @@ class BackgammonState(State):
         blk = self._blocked_here()
         d = self.dice[0]
         left = self._left
-        srcs = _sources(me, blk, d)
+        srcs = move_sources(me, blk, d)
         if left == 1 or len(self.dice) == 1:
             return sorted((s - 1) * 6 + d - 1 for s in srcs)
         out = []
         for s in srcs:
-            t = _step(me, s, d)
+            t = step_checker(me, s, d)
             if _depth(me, blk, d, left - 1) == left - 1:
                 out.append((s - 1) * 6 + d - 1)
             me[t] -= 1
@@ -576,7 +576,7 @@ class BackgammonState(State):
     def _blocked_here(self) -> tuple[bool, ...]:
         blk = self._blk
         if blk is None:
-            blk = self._blk = _blocked(self.boards[1 - self._turn])
+            blk = self._blk = blocked_points(self.boards[1 - self._turn])
         return blk
 
     def chance_outcomes(self) -> list[tuple[int, float]]:
@@ -605,7 +605,7 @@ class BackgammonState(State):
         s = action // 6 + 1
         d = action % 6 + 1
         me = list(boards[player])
-        t = _step(me, s, d)
+        t = step_checker(me, s, d)
         op = boards[1 - player]
         if t and op[25 - t] == 1:
             opl = list(op)
@@ -751,7 +751,7 @@ class BackgammonState(State):
         """The (from, to) pairs of `actions` if they are a whole legal play from this decision node; None otherwise."""
         # Replaying a play through `apply` recomputes each intermediate position's legal moves (a depth search in a
         # double), which made formatting the plays of a 1-1 cost more than finding them. A whole play needs less: its
-        # first move legal here, each later one possible with an unused die (`_sources`), and as many moves as the
+        # first move legal here, each later one possible with an unused die (`move_sources`), and as many moves as the
         # turn has (`left`); then each move begins a maximal play where it is made, so each is legal (the fact
         # `plays()` enumerates by). Anything else (a beginning, an illegal move) goes the slow way, for its errors.
         left = self._left
@@ -768,10 +768,10 @@ class BackgammonState(State):
             if type(a) is not int or not 0 <= a < PASS:
                 return None
             s, d = a // 6 + 1, a % 6 + 1
-            if d not in dice or me[0] == 15 or (i and s not in _sources(me, blk, d)):
+            if d not in dice or me[0] == 15 or (i and s not in move_sources(me, blk, d)):
                 return None
             dice.remove(d)
-            pairs.append((s, _step(me, s, d)))
+            pairs.append((s, step_checker(me, s, d)))
         return pairs
 
     def parse_move(self, text: str) -> list[int]:
@@ -971,12 +971,12 @@ class BackgammonState(State):
 
         if len(dice) == 2 and dice[0] != dice[1] and left == 2:
             for a, b in ((dice[0], dice[1]), (dice[1], dice[0])):
-                for s in _sources(me, blk, a):
-                    t = _step(me, s, a)
+                for s in move_sources(me, blk, a):
+                    t = step_checker(me, s, a)
                     hit1 = 1 << t if t > 0 and op[25 - t] == 1 else 0
                     first = (s - 1) * 6 + a - 1
-                    for s2 in _sources(me, blk, b):
-                        t2 = _step(me, s2, b)
+                    for s2 in move_sources(me, blk, b):
+                        t2 = step_checker(me, s2, b)
                         hits = hit1 | (1 << t2) if t2 > 0 and op[25 - t2] == 1 else hit1
                         k = (tuple(me), hits)
                         if k not in found:
@@ -988,7 +988,7 @@ class BackgammonState(State):
         elif len(dice) == 2 and dice[0] != dice[1]:
             for a in self._legal or self.legal_actions():
                 s, d = a // 6 + 1, a % 6 + 1
-                t = _step(me, s, d)
+                t = step_checker(me, s, d)
                 k = (tuple(me), 1 << t if t > 0 and op[25 - t] == 1 else 0)
                 if k not in found:
                     found[k] = (a,)
@@ -1004,8 +1004,8 @@ class BackgammonState(State):
                         if key not in found:
                             found[key] = actions
                     return
-                for s in _sources(me, blk, d, top):
-                    t = _step(me, s, d)
+                for s in move_sources(me, blk, d, top):
+                    t = step_checker(me, s, d)
                     hit = hits | (1 << t) if t > 0 and op[25 - t] == 1 else hits
                     rec(k - 1, s, actions + ((s - 1) * 6 + d - 1,), hit)
                     me[t] -= 1

@@ -253,11 +253,10 @@ def stored_lucks(
         todo = [g for g in wanted if g.id not in cached]
         if on_total is not None:
             on_total(len(todo))
-        made: dict[str, Game] = {}
+        made = {name: GameSpec.parse(name).make() for name in {g.game for g in todo}}  # each spec's game, once
         for lo in range(0, len(todo), 50):  # the cache written every 50 games: an interrupted table keeps its work
             chunk = todo[lo : lo + 50]
-            played = [(made.setdefault(g.game, GameSpec.parse(g.game).make()), g.actions, len(g.opening))
-                      for g in chunk]  # fmt: skip
+            played = [(made[g.game], g.actions, len(g.opening)) for g in chunk]
             for g, luck in zip(chunk, games_luck(agent, played, progress), strict=True):
                 cached[g.id] = (luck.luck[0], luck.luck[1], luck.rolls)
             if store is not None:
@@ -281,7 +280,7 @@ class LuckLine:
     @property
     def ratio(self) -> float:
         """Raw s.e. over adjusted s.e.: its square is how many times fewer games the adjusted result needs."""
-        return self.raw[1] / self.adjusted[1] if self.adjusted[1] > 0 else math.nan
+        return self.raw[1] / self.adjusted[1] if self.adjusted[1] > 0 and self.raw[1] > 0 else math.nan
 
 
 def luck_head_to_head(stored: Iterable[StoredGame], lucks: dict[int, GameLuck]) -> dict[tuple[str, str], LuckLine]:
@@ -315,7 +314,9 @@ def luck_head_to_head(stored: Iterable[StoredGame], lucks: dict[int, GameLuck]) 
     return out
 
 
-def _pm(mean: float, se: float) -> str:
+def _pm(mean: float, se: float, unit: str = "ppg") -> str:
+    if unit != "ppg":  # a match share: per cent (the net luck in MWC, signed)
+        return f"{100 * mean + 0.0:+.1f}% ± {100 * se:.1f}%" if math.isfinite(se) else f"{100 * mean + 0.0:+.1f}%"
     return f"{mean + 0.0:+.3f} ± {se:.3f}" if math.isfinite(se) else f"{mean + 0.0:+.3f}"
 
 
@@ -325,7 +326,7 @@ def format_luck(lines: dict[tuple[str, str], LuckLine], evaluator: str) -> str:
     for (a, b), line in lines.items():
         ratio = f"  s.e. ÷{line.ratio:.1f} ({line.ratio**2:.1f}× fewer games)" if math.isfinite(line.ratio) else ""
         out.append(
-            f"{a} vs {b}: {line.games} games  {line.unit} {_pm(*line.raw)} raw, {_pm(*line.adjusted)} luck-adjusted"
-            f"  (net luck {_pm(*line.luck)}){ratio}"
+            f"{a} vs {b}: {line.games} games  {line.unit} {_pm(*line.raw, line.unit)} raw,"
+            f" {_pm(*line.adjusted, line.unit)} luck-adjusted  (net luck {_pm(*line.luck, line.unit)}){ratio}"
         )
     return "\n".join(out)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -16,33 +16,40 @@ from training.run import atomic_target
 Curve = tuple[Sequence[float], Sequence[float], Sequence[float]]  # xs, ys, ±95 %
 
 
+def save_png(fig: Any, path: str | Path | BinaryIO) -> None:
+    """Write `fig` as PNG: atomically to a file path, or into an open binary stream (the web app's reply, no file)."""
+    if hasattr(path, "write"):
+        fig.savefig(path, dpi=110, format="png")
+        return
+    with atomic_target(Path(path)) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+
+
 def plot_curves(
-    path: str | Path,
+    path: str | Path | BinaryIO,
     curves: dict[str, Curve],
     hlines: dict[str, float],
     xlabel: str,
     ylabel: str,
     title: str,
-) -> Path:
+) -> str | Path | BinaryIO:
     """A PNG of each curve with its band and each horizontal line, readable with a dozen of them."""
     import matplotlib.pyplot as plt
 
-    path = Path(path)
     fig = draw_curves(curves, hlines, xlabel, ylabel, title)
-    with atomic_target(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
+    save_png(fig, path)
     plt.close(fig)
     return path
 
 
-def plot_panels(path: str | Path, panels: Sequence[tuple[str, dict[str, Curve]]], xlabel: str, title: str) -> Path:
+def plot_panels(
+    path: str | Path | BinaryIO, panels: Sequence[tuple[str, dict[str, Curve]]], xlabel: str, title: str
+) -> str | Path | BinaryIO:
     """A PNG of several `plot_curves` panels stacked, one per (ylabel, curves): curves on different scales."""
     import matplotlib.pyplot as plt
 
-    path = Path(path)
     fig = draw_panels(panels, xlabel, title)
-    with atomic_target(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
+    save_png(fig, path)
     plt.close(fig)
     return path
 

@@ -26,6 +26,8 @@ import math
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -336,7 +338,7 @@ def matches(agent: str, patterns: Sequence[str] | None) -> bool:
 def plot_history(
     store,
     game: str,
-    path: str,
+    path: str | Path | BinaryIO,
     anchor: str = "random",
     points: int = 20,
     only: Sequence[str] | None = None,

@@ -46,6 +46,8 @@ import games
 from games.spec import GameSpec
 from selfplay.arena.match import GameRecord
 from selfplay.arena.store import Store
+from selfplay.web.server import serving  # uvicorn is imported when it serves: RuntimeError's one line if missing
+from selfplay.web.session import WebSession, board_view, turn_listing
 
 MOVE_GAMES = ("tictactoe", "checkers", "backgammon", "backgammon,cube=money")
 # Backgammon 1-1 positions with many legal move orders (X = player 0 on roll). The first is the position with the
@@ -142,7 +144,6 @@ def http_moves(client: Client, game: str, n: int, seed: int, bar: tqdm) -> list[
 
 def inprocess_moves(game: str, n: int, seed: int) -> list[float]:
     """The same moves as `http_moves` (same seeds, same choices) without HTTP: move + to_json + json.dumps."""
-    from selfplay.web.session import WebSession
 
     rng, out, k = random.Random(seed), [], 0
     while len(out) < n:
@@ -161,7 +162,6 @@ def inprocess_moves(game: str, n: int, seed: int) -> list[float]:
 
 def many_orders(client: Client, start: str, repeats: int) -> tuple[list[float], list[float], list[float], int, int]:
     """(open seconds, move seconds, in-process open seconds, legal orders, listed turns) of a session at `start`."""
-    from selfplay.web.session import WebSession
 
     opened, moved, inner = [], [], []
     rng = random.Random(0)
@@ -185,7 +185,6 @@ def many_orders(client: Client, start: str, repeats: int) -> tuple[list[float], 
 def breakdown(start: str, repeats: int = 5) -> dict[str, float]:
     """Milliseconds (median of `repeats`) of the parts of answering a session at `start`, each timed alone on a
     fresh position (a state caches its legal moves, so a reused one would time nothing)."""
-    from selfplay.web.session import WebSession, board_view, turn_listing
 
     game = games.make("backgammon")
     listed = turn_listing(game, game.parse_position(start))[1]
@@ -226,7 +225,6 @@ def breakdown(start: str, repeats: int = 5) -> dict[str, float]:
 
 def profile_listing(start: str, top: int = 12) -> str:
     """cProfile of answering a session at `start` (WebSession.create + to_json + json.dumps), by internal time."""
-    from selfplay.web.session import WebSession
 
     profiler = cProfile.Profile()
     profiler.enable()
@@ -376,7 +374,6 @@ def stored_count(db: Path) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run the parts asked for, print the table (or --json)."""
-    from selfplay.web.server import serving  # the web extra: RuntimeError with its one line when missing
 
     check(args)
     progress = not (args.no_progress or args.json)

@@ -6,8 +6,8 @@ run in a thread pool), so the server never writes it and reads an arena that is 
 
 from __future__ import annotations
 
+import io
 import math
-import tempfile
 import threading
 from collections.abc import Callable
 from pathlib import Path
@@ -121,15 +121,15 @@ def pair_json(a: str, b: str, tally: Tally, has_points: bool) -> dict[str, Any]:
 
 
 def plot_png(db: Path | None, game: str | None) -> bytes:
-    """The rating plot of one game (`selfplay ratings --plot`), as PNG bytes (drawn into a temporary file)."""
+    """The rating plot of one game (`selfplay ratings --plot`), as PNG bytes."""
     with open_store(db) as store:
         name = chosen_game(store, game)
         stored = store.results(name)  # agents and results only: no move lists
         table = ratings.fit(store, name, games=stored)
-        with tempfile.TemporaryDirectory(prefix="selfplay-plot-") as folder, _plot_lock:
-            path = Path(folder) / "ratings.png"
-            ratings.plot_history(store, name, str(path), anchor=table.anchor, games=stored)
-            return path.read_bytes()
+        png = io.BytesIO()  # drawn in memory: the server writes no file outside the saves folder
+        with _plot_lock:  # matplotlib's pyplot state is shared by the threads
+            ratings.plot_history(store, name, png, anchor=table.anchor, games=stored)
+        return png.getvalue()
 
 
 def _int(params: dict[str, str], key: str, default: int | None, low: int, high: int | None = None) -> int | None:

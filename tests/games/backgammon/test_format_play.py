@@ -5,7 +5,15 @@ import random
 import pytest
 
 import games
-from games.backgammon.state import PASS, BackgammonState, _blocked, _sources, _step, action_source_die, format_moves
+from games.backgammon.state import (
+    PASS,
+    BackgammonState,
+    action_source_die,
+    blocked_points,
+    format_moves,
+    move_sources,
+    step_checker,
+)
 from games.base import sample_outcome
 from games.spec import make_game
 
@@ -78,13 +86,13 @@ def test_the_plays_of_a_big_double_read_as_replayed(start):
 
 
 def possible_plays(me: list[int], blk: tuple[bool, ...], dice: list[int], actions: tuple[int, ...], left: int):
-    """Every continuation of `actions` to `left` moves, each move possible (`_sources`) with an unused die."""
+    """Every continuation of `actions` to `left` moves, each move possible (`move_sources`) with an unused die."""
     if len(actions) == left:
         yield actions
         return
     for d in sorted(set(dice)):
-        for s in _sources(me, blk, d):
-            t = _step(me, s, d)
+        for s in move_sources(me, blk, d):
+            t = step_checker(me, s, d)
             rest = list(dice)
             rest.remove(d)
             yield from possible_plays(me, blk, rest, (*actions, (s - 1) * 6 + d - 1), left)
@@ -101,10 +109,10 @@ def test_a_whole_play_of_possible_moves_begun_legally_is_legal():
             continue
         legal_orders = {t.actions for t in games.turns(state)}
         mover = state.current_player
-        blk = _blocked(state.boards[1 - mover])
+        blk = blocked_points(state.boards[1 - mover])
         for first in state.legal_actions():
             me, (s, d) = list(state.boards[mover]), action_source_die(first)
-            _step(me, s, d)
+            step_checker(me, s, d)
             rest = list(state.dice)
             rest.remove(d)
             if me[0] == 15:  # borne off: the play ends here, so a longer one goes the slow way

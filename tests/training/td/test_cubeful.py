@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 import games
 from games.agent import AgentSpecError
@@ -24,9 +25,18 @@ from training.td.agent import TDAgent
 from training.td.cube import probabilities
 from training.td.cubeful import CubefulValues
 from training.td.heads import Head
-from training.td.lookahead import afterstates, encode, forward, lookahead_equity, outputs, past_cube
+from training.td.lookahead import (
+    afterstates,
+    encode,
+    evaluate_states,
+    forward,
+    lookahead_equity,
+    outputs,
+    past_cube,
+)
 from training.td.network import TDNetwork
 from training.td.options import agent_options
+from training.td.search import MoveFilter, search_plies, two_ply
 
 START = {6: 5, 8: 3, 13: 5, 24: 2}
 HEAD = Head("levels", 3.0)
@@ -156,7 +166,7 @@ def test_one_ply_replies_maximise_the_opponents_own_cubeful_value():
     rng = np.random.default_rng(3)
     net = TDNetwork(game.observation_shape[0], [8], HEAD.n)
     for layer in net.layers:
-        layer.weight.data[:] = __import__("torch").tensor(rng.normal(0, 0.3, layer.weight.shape))
+        layer.weight.data[:] = torch.tensor(rng.normal(0, 0.3, layer.weight.shape))
     state = game.from_points(START, START, dice=(6, 4), score=(3, 1), cube_value=2, cube_owner=1)
     mover = state.current_player
     after = afterstates(state)[0].afterstate
@@ -205,14 +215,13 @@ def test_cubeful_play_without_a_cube_is_the_cubeless_play():
 
 def test_two_ply_cubeful_finalists_are_valued_at_two_ply_with_the_roots_cube():
     # A small bear-off in a 5-point match (X 2-away, O 4-away, O owns the 2-cube): the 2-ply search values each
-    # finalist with `two_ply` under the same cube, and the cube changes those values.
-    from training.td.search import MoveFilter, search_plies, two_ply
-
+    # finalist with `two_ply` under the root's cube, equal to the slow recursion by the definition (each side's
+    # choice by its own cubeful 0-ply value, one state at a time), and the cube changes those values.
     game = games.make("backgammon", match=5)
     rng = np.random.default_rng(5)
     net = TDNetwork(game.observation_shape[0], [8], HEAD.n)
     for layer in net.layers:
-        layer.weight.data[:] = __import__("torch").tensor(rng.normal(0, 0.3, layer.weight.shape))
+        layer.weight.data[:] = torch.tensor(rng.normal(0, 0.3, layer.weight.shape))
     state = game.from_points(
         {1: 2, 3: 1, 5: 2, 6: 2}, {2: 2, 4: 1, 5: 2, 6: 1}, dice=(2, 1), score=(3, 1), cube_value=2, cube_owner=1
     )
@@ -221,6 +230,27 @@ def test_two_ply_cubeful_finalists_are_valued_at_two_ply_with_the_roots_cube():
     ts, eq, plies, final = search_plies(net, HEAD, state, 2, MoveFilter(top=3, top1=2, within1=9.0), cubeful)
     searched = np.flatnonzero(plies == 2)
     assert len(searched) == 2
+
+    def zero_ply(s, player: int) -> float:
+        """`player`'s cubeful 0-ply value of one state it made (exact where the game is over), node by node."""
+        return float(evaluate_states(net, HEAD, [s], player, cubeful)[0][0])
+
+    def slow_two_ply(after) -> float:
+        """The opponent's roll, its best reply by its own cubeful value, our roll, our best play by ours."""
+        total = 0.0
+        theirs = past_cube(after)
+        for o, p in theirs.chance_outcomes():
+            reply = max((t.afterstate for t in afterstates(theirs.apply(o))), key=lambda s: zero_ply(s, 1 - mover))
+            if reply.is_terminal() or reply.cube.game_result is not None:
+                total -= p * zero_ply(reply, 1 - mover)
+                continue
+            ours = past_cube(reply)
+            for o2, q in ours.chance_outcomes():
+                total += p * q * max(zero_ply(t.afterstate, mover) for t in afterstates(ours.apply(o2)))
+        return total
+
     for i in searched:
         assert eq[i] == pytest.approx(two_ply(net, HEAD, ts[i].afterstate, mover, cubeful), abs=1e-9)
         assert eq[i] != pytest.approx(two_ply(net, HEAD, ts[i].afterstate, mover), abs=1e-3)
+    best = searched[np.argmax(eq[searched])]
+    assert eq[best] == pytest.approx(slow_two_ply(ts[best].afterstate), abs=1e-6)  # one: the slow way takes seconds

@@ -130,9 +130,10 @@ def game_rolls(game: Game, actions: Sequence[int], opening: int = 0, start: Stat
     """Every roll of a game played from `start` (default `game`'s initial state) by `actions`, the first `opening`
     steps (a scheduled opening) left out, with the stake each is valued at."""
     twin = evaluator_game(game)
-    match = bool(getattr(game, "match_length", 0))
+    rules = game.cube  # the declared cube rules (None without the cube)
+    match = rules is not None and rules.kind == "match"
     gammons = getattr(game, "scoring", "gammons") == "gammons"
-    jacoby = bool(getattr(game, "jacoby", False))
+    jacoby = rules is not None and rules.jacoby
     out = []
     state = game.initial_state() if start is None else start
     for i, a in enumerate(actions):

@@ -318,7 +318,7 @@ def run_sprt(args: argparse.Namespace) -> int:
         assert evaluator is not None
         a = task.a_player
         luck = games_luck(evaluator, [(game, record.actions, len(record.opening))])[0]
-        scale = 2.0 if getattr(game, "match_length", 0) else 1.0
+        scale = 2.0 if game.cube is not None and game.cube.kind == "match" else 1.0
         return record.payoffs[a] - scale * (luck.luck[a] - luck.luck[1 - a])
 
     def tasks():

@@ -89,9 +89,9 @@ class CubefulValues:
         cube = state.cube
         if cube is None:
             return None
-        game = state.game
+        rules = state.game.cube  # declared with the state's cube: the money rules (a match has neither)
         score = match_score_of(state, mover) if cube.match_length else None
-        jacoby, beavers = bool(getattr(game, "jacoby", False)), bool(getattr(game, "beavers", False))
+        jacoby, beavers = bool(rules.jacoby), bool(rules.beavers)
         return cls(mover, cube.value, cube.owner, score, jacoby, beavers, exact)
 
     @property

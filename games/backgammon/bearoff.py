@@ -15,12 +15,14 @@ read the full database, built once (about 64 s on one core; 5 MB on disk, see do
 
 from __future__ import annotations
 
+import fcntl
 import functools
 import math
 import os
 import tempfile
 import zipfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -126,6 +128,19 @@ def cache_dir() -> Path:
     return Path(base) / "selfplay"
 
 
+@contextmanager
+def building(path: Path) -> Iterator[bool]:
+    """Hold the lock of cache file `path` (a `.lock` beside it) while it is built; yields whether it must be built.
+
+    Processes that want the same missing database at once (arena or test workers) build it once: the others wait
+    for the first and then read its file instead of repeating minutes of work.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(path.name + ".lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        yield not path.exists()
+
+
 def save(path: Path, max_checkers: int, dist: np.ndarray, mean: np.ndarray) -> None:
     """Write a database to `path` atomically (temp file in the same folder, then rename)."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -175,11 +190,13 @@ def database(max_checkers: int = MAX_CHECKERS) -> tuple[dict[tuple[int, ...], in
     """The database (index, dist, mean) up to `max_checkers`: read from the cache, or built and cached on first use."""
     order = positions(max_checkers)
     path = cache_path(max_checkers)
-    if path.exists():
-        dist, mean = load(path, max_checkers)
-    else:
-        _, dist, mean = build(max_checkers)
-        save(path, max_checkers, dist, mean)
+    if not path.exists():
+        with building(path) as missing:
+            if missing:
+                _, dist, mean = build(max_checkers)
+                save(path, max_checkers, dist, mean)
+                return {p: i for i, p in enumerate(order)}, dist, mean
+    dist, mean = load(path, max_checkers)
     return {p: i for i, p in enumerate(order)}, dist, mean
 
 
@@ -230,6 +247,7 @@ __all__ = [
     "BearoffError",
     "bearoff_distribution",
     "build",
+    "building",
     "cache_dir",
     "cache_path",
     "count_positions",

@@ -137,12 +137,15 @@ def load(path: Path, max_checkers: int = MAX_CHECKERS) -> tuple[np.ndarray, np.n
 def database(max_checkers: int = MAX_CHECKERS) -> tuple[dict[tuple[int, ...], int], np.ndarray, np.ndarray]:
     """(index, cubeless, nd) up to `max_checkers` a side: read from the cache, or built and cached on first use."""
     path = cache_path(max_checkers)
-    if path.exists():
-        cubeless, nd = load(path, max_checkers)
-    else:
-        cubeless, nd = build(max_checkers)
-        save(path, cubeless, nd)
-    return {p: i for i, p in enumerate(bearoff.positions(max_checkers))}, cubeless, nd
+    index = {p: i for i, p in enumerate(bearoff.positions(max_checkers))}
+    if not path.exists():
+        with bearoff.building(path) as missing:  # built once when several processes want it at once
+            if missing:
+                cubeless, nd = build(max_checkers)
+                save(path, cubeless, nd)
+                return index, cubeless, nd
+    cubeless, nd = load(path, max_checkers)
+    return index, cubeless, nd
 
 
 def equities(

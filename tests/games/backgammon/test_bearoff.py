@@ -272,3 +272,29 @@ def test_the_game_reads_exact_race_values_where_the_database_applies(small_db):
     assert bg.exact_value(bg.from_points({7: 1}, {5: 1}), 0) is None
     assert bg.exact_value(bg.from_points({6: 1}, {1: 15}), 0) is None
     assert bg.exact_value(bg.from_points({6: 1}, {5: 1}, dice=(2, 1)), 0) is None
+
+
+def test_a_missing_database_is_built_by_one_process_while_the_others_wait(tmp_path):
+    import threading
+    import time
+
+    from games.backgammon.bearoff import building
+
+    path = tmp_path / "db.npz"
+    order = []
+
+    def first():
+        with building(path) as missing:
+            assert missing
+            time.sleep(0.3)  # building: the other one waits on the lock
+            path.write_bytes(b"built")
+            order.append("built")
+
+    t = threading.Thread(target=first)
+    t.start()
+    time.sleep(0.05)
+    with building(path) as missing:
+        order.append("second")
+        assert not missing  # it waited for the first and finds the file: nothing to build
+    t.join()
+    assert order == ["built", "second"]

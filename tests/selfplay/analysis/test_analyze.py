@@ -160,7 +160,7 @@ def gnubg_game(seed):
 
 
 @needs_gnubg
-@pytest.mark.parametrize("ply", [0, 1])
+@pytest.mark.parametrize("ply", [0, pytest.param(1, marks=pytest.mark.slow)])  # 1-ply: the same check, 8 s
 def test_backgammon_errors_agree_with_gnubgs_own_analysis(ply):
     game, actions = gnubg_game(3)
     start = game.initial_state()
@@ -325,7 +325,7 @@ def test_play_offers_analyze_after_a_finished_game(tmp_path):
     [
         ("tictactoe", ("random", "minimax"), None),
         ("checkers", ("alphabeta:depth=1", "alphabeta:depth=2"), "alphabeta:depth=2"),
-        ("backgammon", ("pubeval", "td:builtin"), "td:builtin"),
+        ("backgammon", ("pubeval", "td:builtin,ply=0"), "td:builtin,ply=0"),  # the network at 0-ply: seconds, not 20
     ],
 )
 def test_a_game_saved_by_play_is_analysed(tmp_path, capsys, name, agents, analyser):

@@ -339,13 +339,7 @@ class Store:
     ) -> Iterator[StoredGame]:
         """Like games(), lazily (`light`: without the move lists, as `results`)."""
         self.flush()
-        where, args = self._current(), []
-        if game is not None:
-            where.append("game = ?")
-            args.append(game)
-        if agent is not None:
-            where.append("(agent0 = ? OR agent1 = ?)")
-            args += [agent, agent]
+        where, args = self._where(game, agent)
         if run is not None:
             where.append("run = ?")
             args.append(run)
@@ -385,13 +379,7 @@ class Store:
         either colour); plies count every step of the game (chance outcomes included, `len(actions)`).
         """
         self.flush()
-        where, args = self._current(), []
-        if game is not None:
-            where.append("game = ?")
-            args.append(game)
-        if agent is not None:
-            where.append("(agent0 = ? OR agent1 = ?)")
-            args += [agent, agent]
+        where, args = self._where(game, agent)
         if result in ("1-0", "0-1", "1/2-1/2"):
             where.append("result = ?")
             args.append(result)
@@ -412,6 +400,17 @@ class Store:
         sql = f"SELECT {self._columns()} FROM games{condition} ORDER BY id LIMIT ? OFFSET ?"
         rows = self.conn.execute(sql, [*args, int(limit), int(offset)]).fetchall()
         return int(total), [self._canonical(_stored(row)) for row in rows]
+
+    def _where(self, game: str | None, agent: str | None) -> tuple[list[str], list[Any]]:
+        """The WHERE conditions and their arguments of current games, of one game and one agent (either colour)."""
+        where, args = self._current(), []
+        if game is not None:
+            where.append("game = ?")
+            args.append(game)
+        if agent is not None:
+            where.append("(agent0 = ? OR agent1 = ?)")
+            args += [agent, agent]
+        return where, args
 
     def _current(self) -> list[str]:
         """The WHERE condition that leaves out the later copies of a game (marked by the v4 migration)."""

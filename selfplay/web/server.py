@@ -11,6 +11,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from selfplay.arena.store import Store
 from selfplay.web.app import create_app, web_extra_missing
@@ -55,8 +56,8 @@ def bind(host: str, port: int) -> socket.socket:
     return sock
 
 
-def serve(db: Path | None, saves: Path, host: str, port: int) -> int:
-    """Check everything, print the URL, and serve until Ctrl-C; 0 on a normal stop."""
+def prepare(db: Path | None, saves: Path, host: str, port: int) -> tuple[Any, socket.socket]:
+    """(the uvicorn module, a listening socket) once the web extra, the database and the saves folder check out."""
     missing = web_extra_missing()
     if missing is not None:
         raise RuntimeError(missing)
@@ -65,7 +66,12 @@ def serve(db: Path | None, saves: Path, host: str, port: int) -> int:
     if db is not None:
         check_db(db)
     check_saves(saves)
-    sock = bind(host, port)
+    return uvicorn, bind(host, port)
+
+
+def serve(db: Path | None, saves: Path, host: str, port: int) -> int:
+    """Check everything, print the URL, and serve until Ctrl-C; 0 on a normal stop."""
+    uvicorn, sock = prepare(db, saves, host, port)
     shown = f"[{host}]" if ":" in host else host
     if not is_loopback(host):
         print(f"selfplay serve: warning: listening on {host}: anyone who can reach it can play and read the arena database",
@@ -90,15 +96,7 @@ def serving(db: Path | None, saves: Path, host: str = "127.0.0.1", port: int = 0
 
     Port 0 takes a free one. The same checks as `serve`; the thread stops when the block ends.
     """
-    missing = web_extra_missing()
-    if missing is not None:
-        raise RuntimeError(missing)
-    import uvicorn
-
-    if db is not None:
-        check_db(db)
-    check_saves(saves)
-    sock = bind(host, port)
+    uvicorn, sock = prepare(db, saves, host, port)
     server = uvicorn.Server(uvicorn.Config(create_app(db=db, saves=saves), log_level="warning", access_log=False))
     thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
     thread.start()

@@ -514,6 +514,7 @@ class WebSession:
             "result": self.result,
             "can_undo": self.can_undo,
             "resign_options": self.resign_options(),
+            "record_name": self.record_name(),
         }
 
     def close(self) -> None:

@@ -700,7 +700,9 @@ function openSave() {
   if (!s) return;
   $("resign-panel").hidden = true;
   const name = $("save-name");
-  if (!name.value) name.value = `${gameName(s.game) || "game"}-${s.id}.${s.kind === "checkers" ? "pdn" : "txt"}`;
+  // the game declares its record's format: record_name is "checkers.pdn", "backgammon.txt", ...
+  const ext = (s.record_name || "game.txt").split(".").pop();
+  if (!name.value) name.value = `${gameName(s.game) || "game"}-${s.id}.${ext}`;
   $("save-message").textContent = "";
   $("btn-save-replace").hidden = true;
   $("save-panel").hidden = false;

@@ -9,7 +9,7 @@ engine's). Ties between plays with the same mean go to the play whose afterstate
 
 Positions are indexed combinatorially: by checker count, then lexicographically on (n1, ..., n6);
 up to 15 checkers there are C(21, 6) = 54,264. `bearoff_distribution(points)` and `expected_rolls(points)`
-read the full database, built once (about 64 s on one core; 5 MB on disk, see docs/backgammon.md) and cached as
+read the full database, built once (about 10 s on one core; 5 MB on disk, see docs/backgammon.md) and cached as
 `bearoff-os15.npz` in `$SELFPLAY_CACHE_DIR`, else `$XDG_CACHE_HOME/selfplay`, else `~/.cache/selfplay`.
 """
 
@@ -93,31 +93,85 @@ def home_afterstates(pos: tuple[int, ...], d1: int, d2: int) -> list[tuple[int, 
     return [tuple(turn.afterstate.boards[mover][1 : POINTS + 1]) for turn in state.plays()]
 
 
+def home_plays(pos: tuple[int, ...], d1: int, d2: int) -> list[tuple[int, ...]]:
+    """The distinct home boards after each legal play of d1-d2 from `pos`: `home_afterstates` without the engine.
+
+    With no opponent in the way every die is playable while a checker is left (a die higher than every checker
+    bears off the highest), so a play is every die in turn, in either order, until the board is empty; the
+    engine's larger-die and both-dice rules never bind. tests/games/backgammon/test_bearoff.py checks that
+    this and the engine's plays agree.
+    """
+    boards = {pos}
+    for die in (d1,) * 4 if d1 == d2 else (d1, d2):
+        boards = {after for board in boards for after in one_die(board, die)}
+    if d1 != d2:
+        boards |= {after for board in one_die(pos, d2) for after in one_die(board, d1)}
+    return sorted(boards)
+
+
+def one_die(board: tuple[int, ...], die: int) -> list[tuple[int, ...]]:
+    """The home boards after playing one `die` from `board` (the board itself when it is empty)."""
+    highest = max((k for k in range(POINTS) if board[k]), default=-1)
+    if highest < 0:
+        return [board]
+    out = []
+    for k in range(highest + 1):
+        if board[k] and (k + 1 >= die or k == highest):
+            after = list(board)
+            after[k] -= 1
+            if k + 1 > die:
+                after[k - die] += 1  # a move down; otherwise borne off (exactly, or the highest with a larger die)
+            out.append(tuple(after))
+    return out
+
+
 def build(max_checkers: int = MAX_CHECKERS) -> tuple[list[tuple[int, ...]], np.ndarray, np.ndarray]:
     """The database up to `max_checkers`: (positions, dist [P, N] float64, mean [P] float64).
 
     dist[i, n] = P(position i needs exactly n rolls); N is one past the longest possible bear-off.
+    Ties between plays go to the afterstate with the lowest index (the order `(mean, index)`).
     """
     order = positions(max_checkers)
     index = {p: i for i, p in enumerate(order)}
-    # Every roll lowers the pip count, so solving in pip order finds every afterstate solved.
+    # Every die lowers the pip count, so solving in pip order finds every afterstate solved.
     by_pips = sorted(range(len(order)), key=lambda i: sum((k + 1) * n for k, n in enumerate(order[i])))
     # Each roll but the last moves at least 2 pips, so 90 pips take at most 45 rolls.
     width = max(sum((k + 1) * n for k, n in enumerate(p)) for p in order) // 2 + 2
     dist = np.zeros((len(order), width))
-    mean = np.zeros(len(order))
-    dist[index[(0,) * POINTS], 0] = 1.0
+    weights = np.array([w / 36 for *_, w in ROLLS])  # [21]
+    mean = [0.0] * len(order)  # a list: a million scalar reads are several times faster than numpy's
+    # best[k][d - 1][i]: the best board (by (mean, index)) after playing die d k times from position i. A play
+    # is one die then the best rest, so the rolls' choices are a min over at most six boards each, not over
+    # every play listed afresh (54,264 positions x 21 rolls: ~4 s instead of ~60 s).
+    best = [[[0] * len(order) for _ in range(POINTS)] for _ in range(4)]
     for i in by_pips:
         pos = order[i]
-        if not any(pos):
-            continue
-        for d1, d2, weight in ROLLS:
-            best = min((mean[index[a]], index[a]) for a in home_afterstates(pos, d1, d2))[1]
-            dist[i, 1:] += weight / 36 * dist[best, :-1]
-            mean[i] += weight / 36 * mean[best]
-        mean[i] += 1.0
+        after = [[index[b] for b in one_die(pos, d)] for d in range(1, POINTS + 1)]  # [die][successor]
+        if any(pos):
+            chosen = []  # the afterstate played for each roll
+            for d1, d2, _ in ROLLS:
+                if d1 == d2:
+                    rest = best[3][d1 - 1]
+                    chosen.append(min((mean[rest[j]], rest[j]) for j in after[d1 - 1])[1])
+                else:
+                    one, two = best[1][d2 - 1], best[1][d1 - 1]
+                    chosen.append(
+                        min(
+                            min((mean[one[j]], one[j]) for j in after[d1 - 1]),
+                            min((mean[two[j]], two[j]) for j in after[d2 - 1]),
+                        )[1]
+                    )
+            dist[i, 1:] = weights @ dist[chosen, :-1]
+            mean[i] = 1.0 + sum(w * mean[c] for w, c in zip(weights, chosen, strict=True))
+        else:
+            dist[i, 0] = 1.0  # all borne off
+        for d in range(POINTS):
+            best[0][d][i] = i
+            for k in range(1, 4):
+                prev = best[k - 1][d]
+                best[k][d][i] = min((mean[prev[j]], prev[j]) for j in after[d])[1]
     last = int(np.flatnonzero(dist.any(axis=0)).max())
-    return order, dist[:, : last + 1], mean
+    return order, dist[:, : last + 1], np.array(mean)
 
 
 def cache_dir() -> Path:
@@ -254,6 +308,8 @@ __all__ = [
     "database",
     "expected_rolls",
     "home_afterstates",
+    "home_plays",
+    "one_die",
     "in_database",
     "load",
     "position_index",

@@ -62,7 +62,7 @@ def build(max_checkers: int = MAX_CHECKERS) -> tuple[np.ndarray, np.ndarray]:
     # aft[r][i, k]: the k-th distinct afterstate of position i after roll r, padded with its first one.
     aft = []
     for d1, d2, _ in bearoff.ROLLS:
-        per = [[index[a] for a in bearoff.home_afterstates(p, d1, d2)] if any(p) else [0] for p in order]
+        per = [[index[a] for a in bearoff.home_plays(p, d1, d2)] if any(p) else [0] for p in order]
         width = max(len(ts) for ts in per)
         aft.append(np.array([ts + [ts[0]] * (width - len(ts)) for ts in per], dtype=np.int64))
     weights = [w for _, _, w in bearoff.ROLLS]  # out of 36: whole numbers keep sure wins exactly 1

@@ -112,6 +112,38 @@ def test_adding_a_checker_never_lowers_the_expected_rolls():
             assert mean[index[more]] >= mean[i] - 1e-12, (pos, k)
 
 
+def test_home_plays_are_the_engines_plays():
+    # The build's own generator against the engine's plays(): every position up to 5 checkers, 200 seeded larger ones.
+    order = bo.positions(15)
+    rng = np.random.default_rng(7)
+    sample = bo.positions(5) + [order[i] for i in rng.choice(len(order), 200, replace=False)]
+    for points in sample:
+        for d1, d2, _ in bo.ROLLS:
+            assert bo.home_plays(points, d1, d2) == sorted(set(bo.home_afterstates(points, d1, d2))), (points, d1, d2)
+
+
+def test_build_chooses_as_a_search_over_every_play_would():
+    # The build picks each roll's play through the best board after each die; a plain minimum over every
+    # listed play (the reference below, ties to the lowest index) must give the same database.
+    order = bo.positions(6)
+    index = {p: i for i, p in enumerate(order)}
+    mean = np.zeros(len(order))
+    dist = np.zeros((len(order), 20))  # 6 checkers: at most 36 pips, at most 19 rolls
+    dist[0, 0] = 1.0
+    for i in sorted(range(len(order)), key=lambda i: sum((k + 1) * n for k, n in enumerate(order[i]))):
+        if i == 0:
+            continue
+        for d1, d2, w in bo.ROLLS:
+            chosen = min((mean[index[a]], index[a]) for a in bo.home_plays(order[i], d1, d2))[1]
+            dist[i, 1:] += w / 36 * dist[chosen, :-1]
+            mean[i] += w / 36 * mean[chosen]
+        mean[i] += 1.0
+    _, built, built_mean = small()
+    np.testing.assert_allclose(built_mean, mean, rtol=0, atol=1e-12)
+    assert not dist[:, built.shape[1] :].any()
+    np.testing.assert_allclose(built, dist[:, : built.shape[1]], rtol=0, atol=1e-12)
+
+
 def test_database_is_built_then_read_from_the_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("SELFPLAY_CACHE_DIR", str(tmp_path))
     bo.database.cache_clear()
@@ -218,7 +250,7 @@ def test_entries_match_gnubg_os_database(points):
 @needs_gnubg
 @pytest.mark.slow
 def test_full_database_matches_gnubg(tmp_path, monkeypatch):
-    # The full build (about a minute) into a fresh cache, then 15 on the 6-point and 150 seeded positions.
+    # The full build (about 6 s) into a fresh cache, then 15 on the 6-point and 150 seeded positions.
     monkeypatch.setenv("SELFPLAY_CACHE_DIR", str(tmp_path))
     bo.database.cache_clear()
     try:

@@ -85,7 +85,10 @@ class SelfPlayConfig:
     resign_disabled_fraction: float = 0.1
     """fraction of games that never resign (they measure the false-resignation rate)"""
     value_target_mix: float = 0.0
-    """value target = (1 - mix) * game outcome + mix * root search value"""
+    """value target = (1 - mix) * return + mix * root search value (the return: `value_lambda`'s)"""
+    value_lambda: float = 1.0
+    """the return the value learns: 1 the game's outcome (AlphaZero); below 1 the λ-return over the root values
+    of every searched decision after it, fast ones too (TD(λ)'s bootstrapping; MuZero's n-step targets)"""
     augment: bool = True
     """add every sample under the game's symmetries (when it has any)"""
     opening_starts: float = 0.0
@@ -214,6 +217,7 @@ class AlphaZeroConfig:
             (self.selfplay.max_batch >= 1, "selfplay.max_batch must be >= 1"),
             (self.selfplay.max_wait_ms >= 0, "selfplay.max_wait_ms must be >= 0"),
             (0.0 <= self.selfplay.value_target_mix <= 1.0, "selfplay.value_target_mix must be in [0, 1]"),
+            (0.0 <= self.selfplay.value_lambda <= 1.0, "selfplay.value_lambda must be in [0, 1]"),
             (0.0 <= self.selfplay.opening_starts <= 1.0, "selfplay.opening_starts must be in [0, 1]"),
             (
                 0.0 <= self.selfplay.resign_disabled_fraction <= 1.0,

@@ -147,9 +147,10 @@ class Slot:
     may_resign: bool
     tree: Tree | None = None
     decisions: int = 0
-    history: list[tuple[np.ndarray, np.ndarray, np.ndarray, int, float]] = field(
+    history: list[tuple[np.ndarray, np.ndarray, np.ndarray, int, float, int]] = field(
         default_factory=list
-    )  # obs, pi, legal, player, v
+    )  # obs, pi, legal, player, v, index in `trail`
+    trail: list[tuple[int, float]] = field(default_factory=list)  # (mover, root value) of every searched decision
     would_resign: list[bool] = field(default_factory=lambda: [False, False])
     full: bool = True  # whether the running search is a full one (its result becomes a sample)
 
@@ -187,6 +188,28 @@ def augment(
     pairs = game.symmetries(obs, policy)
     masks = game.symmetries(obs, legal.astype(np.float32))
     return [(o, p, m > 0.5) for (o, p), (_, m) in zip(pairs, masks, strict=True)]
+
+
+def lambda_returns(
+    trail: list[tuple[int, float]], returns: tuple[float, ...], max_payoff: float, lam: float
+) -> list[float]:
+    """The λ-return of each decision of `trail` ((mover, root value), in play order), in its mover's view, in [-1, 1].
+
+    G_last = outcome; G_t = (1 - λ) v_{t+1} + λ G_{t+1}, each term turned to the mover at t (negated when the
+    next decision is the other player's: two-player zero-sum). λ = 1 gives every decision the outcome.
+    """
+    out = [0.0] * len(trail)
+    following = None  # (mover, value, return) of the next decision
+    for t in range(len(trail) - 1, -1, -1):
+        player, _ = trail[t]
+        if following is None:
+            g = returns[player] / max_payoff
+        else:
+            sign = 1.0 if following[0] == player else -1.0
+            g = sign * ((1.0 - lam) * following[1] + lam * following[2])
+        out[t] = g
+        following = (player, trail[t][1], g)
+    return out
 
 
 def play_games(
@@ -242,9 +265,9 @@ def play_games(
             stats.false_resigns += any(w and returns[p] >= returns[1 - p] for p, w in enumerate(slot.would_resign))
         obs_l, pol_l, val_l, leg_l = [], [], [], []
         mix = sp.value_target_mix
-        for obs, pi, legal, player, v in slot.history:
-            z = returns[player] / game.max_payoff
-            target = (1.0 - mix) * z + mix * v
+        g = lambda_returns(slot.trail, returns, game.max_payoff, sp.value_lambda)
+        for obs, pi, legal, _player, v, at in slot.history:
+            target = (1.0 - mix) * g[at] + mix * v
             for o, p, lg in augment(game, obs, pi, legal) if sp.augment else [(obs, pi, legal)]:
                 obs_l.append(o)
                 pol_l.append(p)
@@ -299,6 +322,7 @@ def play_games(
             slot = slots.pop(key)
             player = slot.state.current_player
             value = result.value  # mover's view
+            slot.trail.append((player, value))
             if slot.full:
                 stats.searched += 1
                 if result.improved is None and result.pruned is None:
@@ -308,7 +332,9 @@ def play_games(
                     target = result.policy_target()  # [A]: Gumbel's improved policy, or the pruned visits
                 legal = np.zeros(game.num_actions, dtype=bool)  # [A]
                 legal[result.actions] = True
-                slot.history.append((slot.state.observation(player), target, legal, player, value))
+                slot.history.append(
+                    (slot.state.observation(player), target, legal, player, value, len(slot.trail) - 1)
+                )
             if value < sp.resign_threshold:
                 if slot.may_resign:
                     loss = (-1.0, 1.0) if player == 0 else (1.0, -1.0)  # a single game's loss

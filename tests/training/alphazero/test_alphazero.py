@@ -15,7 +15,7 @@ from selfplay.trainers.alphazero import make_evaluator
 from training.alphazero.config import AlphaZeroConfig, load_config, to_toml
 from training.alphazero.loop import train_run
 from training.alphazero.net import InferenceNet, NetConfig, NetEvaluator, encode, fold_batch_norm, make_net
-from training.alphazero.selfplay import augment, play_games
+from training.alphazero.selfplay import augment, lambda_returns, play_games
 from training.checkpoints import CheckpointError
 
 GAMES = ("tictactoe", "checkers", "backgammon")
@@ -180,6 +180,30 @@ def test_self_play_samples_are_targets_from_the_movers_view():
     assert len(empty) == 5
     again, _ = play_games(game, make_net(game, TINY_NET, seed=0), cfg, n_games=5, seed=3)
     assert np.array_equal(samples.obs, again.obs) and np.array_equal(samples.policy, again.policy)  # seeded
+
+
+def test_lambda_returns_bootstrap_from_the_next_root_values_in_each_movers_view():
+    # X, X (a multi-step turn), O, X; X wins 2 points of 3. By hand with λ = 0.5:
+    trail = [(0, 0.2), (0, 0.4), (1, -0.6), (0, 0.5)]
+    g3 = 2 / 3  # the last decision: the outcome
+    g2 = -(0.5 * 0.5 + 0.5 * g3)  # O's view of X's next decision
+    g1 = -(0.5 * -0.6 + 0.5 * g2)
+    g0 = 0.5 * 0.4 + 0.5 * g1  # the same mover: no sign change
+    got = lambda_returns(trail, (2.0, -2.0), 3.0, 0.5)
+    assert got == pytest.approx([g0, g1, g2, g3])
+    assert lambda_returns(trail, (2.0, -2.0), 3.0, 1.0) == pytest.approx([2 / 3, 2 / 3, -2 / 3, 2 / 3])  # outcome
+    assert lambda_returns(trail, (2.0, -2.0), 3.0, 0.0) == pytest.approx([0.4, 0.6, -0.5, 2 / 3])  # one-step TD
+
+
+def test_self_play_value_targets_follow_value_lambda():
+    game = games.make("tictactoe")
+    sets = ["mcts.sims=8", "selfplay.parallel_games=2", "selfplay.augment=false"]
+    outcome, _ = play_games(game, make_net(game, TINY_NET, seed=0), load_config(None, sets), n_games=3, seed=5)
+    cfg = load_config(None, [*sets, "selfplay.value_lambda=0.0"])
+    td, _ = play_games(game, make_net(game, TINY_NET, seed=0), cfg, n_games=3, seed=5)
+    assert np.array_equal(outcome.obs, td.obs)  # the same games: λ changes only the targets
+    assert set(np.unique(outcome.value)) <= {-1.0, 0.0, 1.0}
+    assert not set(np.unique(td.value)) <= {-1.0, 0.0, 1.0}  # bootstrapped from the search values
 
 
 def test_config_round_trips_and_rejects_bad_keys(tmp_path):

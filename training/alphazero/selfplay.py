@@ -332,9 +332,7 @@ def play_games(
                     target = result.policy_target()  # [A]: Gumbel's improved policy, or the pruned visits
                 legal = np.zeros(game.num_actions, dtype=bool)  # [A]
                 legal[result.actions] = True
-                slot.history.append(
-                    (slot.state.observation(player), target, legal, player, value, len(slot.trail) - 1)
-                )
+                slot.history.append((slot.state.observation(player), target, legal, player, value, len(slot.trail) - 1))
             if value < sp.resign_threshold:
                 if slot.may_resign:
                     loss = (-1.0, 1.0) if player == 0 else (1.0, -1.0)  # a single game's loss

@@ -133,6 +133,10 @@ def match_metrics(opponents: Sequence[str], report: EvalReport) -> dict[str, Any
         row[f"{key}_score"] = m.score
         row[f"{key}_wdl"] = [m.wins, m.draws, m.losses]
         row[f"{key}_losses_p0"], row[f"{key}_losses_p1"] = m.losses_by_colour
+        if m.luck_ppg is not None:  # eval_luck: the luck-adjusted ppg (the same expectation, a smaller error)
+            row[f"{key}_ppg"] = m.ppg
+            row[f"{key}_ppg_se"] = float("nan") if m.ppg_se is None else m.ppg_se
+            row[f"{key}_ppg_luck"], row[f"{key}_ppg_luck_se"] = m.luck_ppg
     row["score"] = float(np.mean([row[f"{label(s)}_score"] for s in opponents])) if opponents else 0.0
     return row
 

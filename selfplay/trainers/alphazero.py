@@ -107,7 +107,7 @@ def make_evaluator(cfg: Any, out: str | Path, progress: bool = True) -> Any:
         GameSpec.parse(cfg.game), lambda path: agent_spec(path, e.sims), db=Path(e.db) if e.db else out / "arena.sqlite",
         checkpoints=out / "checkpoints", plot=out / "elo.png", title=f"{cfg.game}: AlphaZero run {out.name}",
         label=f"{who}, each iteration", xlabel="iteration", openings=e.openings, workers=e.workers, progress=progress,
-        backend=cfg.backend, ray_address=cfg.ray_address or None,
+        backend=cfg.backend, ray_address=cfg.ray_address or None, luck=e.luck or None,
     )  # fmt: skip
 
 

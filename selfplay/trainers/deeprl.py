@@ -113,7 +113,7 @@ def make_evaluator(learner: str, cfg: Any, out: Path, db: str | Path | None, pro
     return ArenaEvaluator(
         GameSpec.parse(cfg.game), lambda path: f"{learner}:{path.as_posix()}", db=db or out / "arena.sqlite",
         checkpoints=out / "checkpoints", plot=out / "elo.png", title=f"{cfg.game}: {learner} run {out.name}",
-        label=f"{learner} (greedy)", xlabel="games", progress=progress,
+        label=f"{learner} (greedy)", xlabel="games", progress=progress, luck=cfg.eval_luck or None,
     )  # fmt: skip
 
 

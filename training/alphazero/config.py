@@ -157,6 +157,9 @@ class EvalConfig:
     """also measure how often the bare network's argmax is minimax-optimal over every reachable position (small games)"""
     db: str = ""
     """arena database ('': RUN/arena.sqlite)"""
+    luck: str = ""
+    """backgammon: the reference evaluator of each evaluation game's luck (e.g. td:builtin,ply=0), for the
+    luck-adjusted ppg ± s.e. beside the raw one in metrics.jsonl (`ppg_luck`, `ppg_luck_se`); '' for none"""
     workers: int = 1
     """arena worker processes, or Ray tasks with backend=ray (0: every CPU)"""
 

@@ -62,6 +62,9 @@ class PGConfig:
     """games per evaluation opponent (colour-swapped pairs)"""
     eval_opponents: list[str] = field(default_factory=lambda: ["random", "minimax"])
     """agent specs played at every evaluation"""
+    eval_luck: str = ""
+    """backgammon: the reference evaluator of each evaluation game's luck (e.g. td:builtin,ply=0), for the
+    luck-adjusted ppg ± s.e. beside the raw one in metrics.jsonl (`_ppg_luck`, `_ppg_luck_se`); '' for none"""
     minimax_check: bool = True
     """at each evaluation, also measure how often the most probable move is minimax-optimal (solvable games only)"""
     threads: int = 1

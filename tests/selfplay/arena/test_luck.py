@@ -34,7 +34,12 @@ from selfplay.arena.luck import (
 from selfplay.arena.sprt import MeanSPRT
 from selfplay.arena.store import APPLICATION, MIGRATIONS, SCHEMA_VERSION, Store
 from selfplay.cli import main
-from training.evaluation import EvalRequest, Opponent
+from selfplay.trainers import alphazero as az_trainer
+from selfplay.trainers import deeprl as deeprl_trainer
+from training.alphazero.config import load_config
+from training.deeprl import match_metrics
+from training.dqn.config import DQNConfig
+from training.evaluation import EvalReport, EvalRequest, MatchSummary, Opponent
 
 BG = games.make("backgammon")
 
@@ -308,6 +313,22 @@ def test_the_learners_evaluation_reports_the_luck_adjusted_ppg(tmp_path):
         )
     with pytest.raises(ValueError, match="for backgammon"):
         ArenaEvaluator(GameSpec.parse("tictactoe"), str, db=tmp_path / "t.sqlite", checkpoints=tmp_path, luck="x")
+
+
+def test_every_learner_passes_its_eval_luck_to_the_evaluator(tmp_path):
+    """td's eval_luck, AlphaZero's eval.luck and the deep-RL learners' eval_luck reach the arena evaluator, and the
+    deep-RL metrics row carries the luck-adjusted ppg beside the raw one."""
+    az = load_config(None, ["game=backgammon", "eval.luck=td:builtin,ply=0"])
+    assert az_trainer.make_evaluator(az, tmp_path / "az", progress=False).luck == "td:builtin,ply=0"
+    dqn = DQNConfig(game="backgammon", eval_luck="td:builtin,ply=0")
+    assert deeprl_trainer.make_evaluator("dqn", dqn, tmp_path / "dqn", None, progress=False).luck == "td:builtin,ply=0"
+    with pytest.raises(ValueError, match="for backgammon"):
+        az_trainer.make_evaluator(load_config(None, ["eval.luck=td:builtin"]), tmp_path / "ttt", progress=False)
+    summary = MatchSummary("pubeval", 3, 0, 1, 2.0, luck_ppg=(0.4, 0.1), ppg_se=0.3)
+    row = match_metrics(["pubeval"], EvalReport({"pubeval": summary}))
+    assert (row["pubeval_ppg"], row["pubeval_ppg_se"], row["pubeval_ppg_luck"], row["pubeval_ppg_luck_se"]) == (
+        0.5, 0.3, 0.4, 0.1,
+    )  # fmt: skip
 
 
 def test_the_luck_adjusted_sprt():

@@ -61,6 +61,18 @@ def check_ranges(opts: dict[str, Any]) -> dict[str, Any]:
     return opts
 
 
+def portable_source(src: str | Path) -> str:
+    """`src` as recorded in a shipped file: relative to the working folder, else its last three parts (never a
+    machine's absolute path: shipped files are committed)."""
+    path = Path(src)
+    if not path.is_absolute():
+        return path.as_posix()
+    try:
+        return path.relative_to(Path.cwd()).as_posix()
+    except ValueError:
+        return Path(*path.parts[-3:]).as_posix()
+
+
 def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults: str = "") -> Path:
     """Write `src`'s network and config alone (no optimiser, no best-network copy): the shipped form.
 
@@ -71,7 +83,7 @@ def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults:
     _, ckpt = load_network(src, game)  # checks kind, game and that the weights fit the config
     return checkpoints.save(
         dest, kind=KIND, game=game.name, model=ckpt["model"], config=ckpt["config"], step=int(ckpt["step"]),
-        encoding=int(ckpt.get("encoding", 1)), extra={"play_defaults": defaults, "source": str(src)},
+        encoding=int(ckpt.get("encoding", 1)), extra={"play_defaults": defaults, "source": portable_source(src)},
     )  # fmt: skip
 
 

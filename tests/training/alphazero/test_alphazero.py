@@ -295,6 +295,7 @@ def test_an_exported_network_carries_its_play_defaults(tmp_path):
     assert make_agent(f"az:{out / 'best.pt'}", game).sims == 100  # a run's checkpoint: the agent's default
     shipped = torch.load(dest, weights_only=True)
     assert "optimizer" not in shipped["extra"] and shipped["step"] == 1
+    assert shipped["extra"]["source"] == "run/checkpoints/iter-0001.pt"  # tmp_path's absolute path is not shipped
     source = torch.load(out / "checkpoints" / "iter-0001.pt", weights_only=True)["model"]
     assert source.keys() == shipped["model"].keys()
     assert all(torch.equal(source[k], shipped["model"][k]) for k in source)

@@ -77,6 +77,7 @@ BENCHMARKS: list[str] = [
     "selfplay.bench.families",
     "selfplay.bench.move_error",
     "selfplay.bench.gnubg_hint",
+    "selfplay.bench.error_rate",
     "selfplay.bench.web",
 ]
 

@@ -207,6 +207,7 @@ class MoveAnalysis:
     luck: float | None = None  # backgammon: the luck of the roll before this move, for the mover
     game_number: int = 0  # a match: which game of it the move is in, from 0
     cube: int = 1  # the cube's value at the move (equities are per cube value: normalised)
+    cube_action: bool = False  # a cube decision (double or roll, take, drop or beaver), not a checker play
 
     @property
     def forced(self) -> bool:
@@ -275,7 +276,7 @@ class Analysis:
             if not self.game.has_chance:
                 del row["dice"], row["luck"]
             if self.game.cube is None:
-                del row["game_number"], row["cube"]
+                del row["game_number"], row["cube"], row["cube_action"]
             moves.append(row)
         return {"moves": moves, "summary": self.summary()}
 
@@ -326,7 +327,8 @@ def analyse(
             continue
         candidates = games.turns(turn_start, distinct=True)
         mover = turn_start.current_player
-        if is_cube_decision(turn_start):
+        cube_action = is_cube_decision(turn_start)
+        if cube_action:
             cube_values = score_cube(agent, turn_start, candidates)
             if cube_values is None:
                 skipped_cube += 1
@@ -360,6 +362,7 @@ def analyse(
             best_value=in_unit(game, values[best]),
             value0=played_value if mover == 0 else in_unit(game, -values[index]),
             candidates=len(candidates),
+            cube_action=cube_action,
         )
         view = turn_start.cube
         if view is not None:

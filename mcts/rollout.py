@@ -29,7 +29,8 @@ estimator stays unbiased whatever the evaluator (a worse one only reduces less v
 values plays by `act` and (with variance reduction or truncation) values each outcome's decision node by
 `evaluate_many` (equity only: no probabilities then).
 The standard error is the trials' sample s.e., as gnubg reports it (stratified dice make it a little
-conservative). Games with the doubling cube are refused: rollouts here are cubeless.
+conservative). Games with the doubling cube are refused: rollouts here are cubeless (money play with the cube:
+mcts/cubeful_rollout.py, which reuses these trials, dice and helpers).
 """
 
 from __future__ import annotations
@@ -202,7 +203,7 @@ def start_player(state: State) -> int:
     return 0
 
 
-class _Trials:
+class Trials:
     """The live trials' states, luck sums, plies and random streams (one row per trial)."""
 
     def __init__(self, states: Sequence[State], views: Sequence[int], trials: int, width: int, seed: int):
@@ -251,7 +252,9 @@ def rollout_many(
         return []
     game = states[0].game
     if game.cube is not None or any(s.cube is not None for s in states):
-        raise RolloutError(f"rollouts are cubeless: {game!r} has the doubling cube; roll out the game without it")
+        raise RolloutError(
+            f"rollouts are cubeless: {game!r} has the doubling cube; roll out the game without it (or cubeful_rollout)"
+        )
     if trials < 1:
         raise RolloutError(f"trials must be >= 1, got {trials}")
     if truncate < 0:
@@ -266,7 +269,7 @@ def rollout_many(
         raise RolloutError(f"agent {agent.name!r} gives no values: roll out without variance reduction or truncation")
     agent.reseed(derive_seed(seed, "agent"))
     began = time.perf_counter()
-    t = _Trials(states, views, trials, width, seed)
+    t = Trials(states, views, trials, width, seed)
     live = list(range(len(t.state)))
     while live:
         chance, decide = [], []
@@ -318,7 +321,7 @@ def _static_values(agent: Agent, batch: Afterstates, players: np.ndarray, width:
     return out
 
 
-def _decide(agent: Agent, t: _Trials, rows: list[int], width: int, truncate: int, batched: bool, greedy: bool) -> None:
+def _decide(agent: Agent, t: Trials, rows: list[int], width: int, truncate: int, batched: bool, greedy: bool) -> None:
     """Trials at a decision node (the start, a game without chance, after a roll the agent plays itself): play
     the agent's turn, or score a truncated trial by the evaluator's value of the node."""
     stop = [i for i in rows if truncate and t.plies[i] >= truncate]
@@ -337,11 +340,11 @@ def _decide(agent: Agent, t: _Trials, rows: list[int], width: int, truncate: int
             t.plies[i] += 1
     elif play:
         for i in play:
-            t.state[i] = _play_turn(agent, t.state[i])
+            t.state[i] = play_turn(agent, t.state[i])
             t.plies[i] += 1
 
 
-def _play_turn(agent: Agent, state: State) -> State:
+def play_turn(agent: Agent, state: State) -> State:
     """The state after the agent's whole turn from decision node `state` (a turn may take several decisions)."""
     mover = state.current_player
     while state.current_player == mover:
@@ -376,7 +379,7 @@ def _node_values(
 
 def _roll(
     agent: Agent,
-    t: _Trials,
+    t: Trials,
     rows: list[int],
     width: int,
     truncate: int,
@@ -399,13 +402,13 @@ def _roll(
         if entry is not None and truncate and t.plies[i] >= truncate:
             values, _ = entry
             if values is not None:
-                t.final[i] = _mean(values, outcomes) - t.luck[i]
+                t.final[i] = weighted_mean(values, outcomes) - t.luck[i]
                 continue
-        k = _draw(t, i, outcomes, stratify, seed)
+        k = draw_outcome(t, i, outcomes, stratify, seed)
         if entry is not None and entry[0] is not None:
             values, afters = entry
             if variance_reduction:
-                t.luck[i] += values[k] - _mean(values, outcomes)
+                t.luck[i] += values[k] - weighted_mean(values, outcomes)
             if greedy and afters is not None:
                 t.state[i] = afters[k]
                 t.plies[i] += 1
@@ -417,12 +420,12 @@ def _roll(
             _decide(agent, t, move, width, 0, batched, greedy)
 
 
-def _mean(values: np.ndarray, outcomes: Sequence[tuple[int, float]]) -> np.ndarray:
+def weighted_mean(values: np.ndarray, outcomes: Sequence[tuple[int, float]]) -> np.ndarray:
     """The probability-weighted mean [width] of the outcomes' value vectors [K, width]."""
     return np.asarray([p for _, p in outcomes]) @ values
 
 
-def _draw(t: _Trials, i: int, outcomes: Sequence[tuple[int, float]], stratify: int, seed: int) -> int:
+def draw_outcome(t: Trials, i: int, outcomes: Sequence[tuple[int, float]], stratify: int, seed: int) -> int:
     """The index of trial i's outcome: from its stratum at the first `stratify` chance nodes, else pseudo-random."""
     level = int(t.chances[i])
     t.chances[i] += 1
@@ -455,7 +458,7 @@ def _shuffle(seed: int, level: int, k: int) -> np.ndarray:
     return np.random.default_rng(derive_seed(seed, "strata", level, k)).permutation(k)
 
 
-class _BestPlays:
+class BestPlays:
     """The afterstate of the mover's best play at each outcome of one chance node, made only when asked."""
 
     def __init__(self, batch: Afterstates, rows: np.ndarray):
@@ -467,7 +470,7 @@ class _BestPlays:
 
 def _roll_values(
     agent: Agent, nodes: list[State], views: list[int], width: int, batched: bool
-) -> list[tuple[np.ndarray | None, _BestPlays | None]]:
+) -> list[tuple[np.ndarray | None, BestPlays | None]]:
     """Per chance node: every outcome's value vector [K, width] for its side in `views` (None where an outcome leads
     to no decision, so that node gets no luck term) and, batched, the afterstate of the mover's best play at each."""
     if batched and len(nodes) > CHUNK:  # bounded batches: ~21 * 20 rows a node, encoded at once
@@ -491,9 +494,9 @@ def _roll_values(
         out = []
         for n, lo in enumerate(starts.tolist()):
             hi = int(starts[n + 1]) if n + 1 < len(nodes) else d
-            out.append((v[lo:hi], _BestPlays(batch, best[lo:hi])))
+            out.append((v[lo:hi], BestPlays(batch, best[lo:hi])))
         return out
-    out: list[tuple[np.ndarray | None, _BestPlays | None]] = []
+    out: list[tuple[np.ndarray | None, BestPlays | None]] = []
     children = [[node.apply(o) for o, _ in node.chance_outcomes()] for node in nodes]
     flat = [c for cs in children for c in cs if c.current_player in (0, 1)]
     flat_views = [w for cs, w in zip(children, views, strict=True) for c in cs if c.current_player in (0, 1)]
@@ -540,17 +543,21 @@ def roll_lucks(
             continue
         probs = node.chance_outcomes()
         k = [o for o, _ in probs].index(outcome)
-        out[i] = values[k] - _mean(values, probs)
+        out[i] = values[k] - weighted_mean(values, probs)
     return out
 
 
 __all__ = [
+    "BestPlays",
     "RolloutError",
     "RolloutResult",
+    "Trials",
+    "draw_outcome",
     "first_best",
     "flip",
     "level_name",
     "pick",
+    "play_turn",
     "quasi_random_outcome",
     "roll_lucks",
     "roll_values",
@@ -560,4 +567,5 @@ __all__ = [
     "strata",
     "terminal_vector",
     "value_width",
+    "weighted_mean",
 ]

@@ -4,7 +4,11 @@ The agent (default `td:builtin` at 0-ply; `--ply P` sets its search) plays both 
 the position; each is scored cubeless from the side to move (or to roll), with gnubg's variance reduction
 (`--no-vr`: without) and quasi-random first two rolls, optionally truncated after `--truncate` plies. Prints
 the equity with its standard error and the win/gammon/backgammon chances (`--json`: the same as JSON, every
-trial's equity too). Method: mcts/rollout.py; timings: docs/results/td-backgammon.md ("Rollouts").
+trial's equity too). `--cubeful`: money play with the doubling cube (`backgammon,cube=money` unless `--game`
+names a money cube game; the position's cube from a gnubg Match ID, else centred), the agent making the cube
+decisions too; the equity per unit of the cube as played and, where the side on roll may double, no double,
+double/take and double/pass with the proper cube action (mcts/cubeful_rollout.py). Method: mcts/rollout.py;
+timings: docs/results/td-backgammon.md ("Rollouts", "Cubeful rollouts").
 """
 
 from __future__ import annotations
@@ -15,8 +19,10 @@ import sys
 from typing import Any
 
 from games.agent import Number
-from games.base import State, split_turns
+from games.backgammon.state import BackgammonState
+from games.base import Game, State, split_turns
 from games.spec import GameSpec
+from mcts.cubeful_rollout import CubefulRollout, cubeful_rollout
 from mcts.rollout import RolloutResult, rollout
 from selfplay.agents import AgentSpec, agent_class, make_agent
 from selfplay.analysis import stored_record
@@ -28,7 +34,9 @@ DEFAULT_TRIALS = 1296  # 36²: every pair of the first two rolls once
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `rollout` sub-command."""
-    p = sub.add_parser("rollout", help="a position's equity by rollouts (variance reduction, quasi-random dice)")
+    p = sub.add_parser(
+        "rollout", help="a position's equity by rollouts (variance reduction, quasi-random dice; --cubeful: money play)"
+    )
     p.add_argument("position", nargs="?", help="the position in the game's notation (backgammon: a Position ID, "
                    "'PID O 31', or gnubg's PID:MATCHID)")  # fmt: skip
     add_game_argument(p, default="backgammon", what="the position's game")
@@ -51,7 +59,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-vr", action="store_true", help="no variance reduction (plain Monte Carlo)")
     p.add_argument("--stratify", type=int, choices=(0, 1, 2), default=2,
                    help="how many first rolls are quasi-random (stratified across trials; default 2)")  # fmt: skip
-    p.add_argument("--cubeful", action="store_true", help="cubeful rollouts (not available yet: refused)")
+    p.add_argument("--cubeful", action="store_true",
+                   help="cubeful money play: the agent doubles, takes and drops; the equity per unit of the cube, and "
+                   "no double / double-take / double-pass with the cube action where the side on roll may double "
+                   "(the game: backgammon,cube=money unless --game names a money cube game; no --truncate, no matches)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -74,14 +85,43 @@ def agent_spec(text: str, ply: int | None) -> str:
     return str(AgentSpec(spec.kind, spec.arg, tuple(options.items())))
 
 
+def cubeful_game(spec: GameSpec | None) -> Game:
+    """The money game with the cube that --cubeful rolls out in: `spec`'s if it is one, backgammon's with
+    cube=money if `spec` is cubeless backgammon; ValueError (one line) for a match or a game without the cube."""
+    spec = spec or GameSpec.parse("backgammon")
+    game = spec.make()
+    if game.cube is None:
+        if spec.name != "backgammon":
+            raise ValueError(f"--cubeful rolls out backgammon with the doubling cube; {spec} has no cube")
+        game = spec.make(cube="money")
+    if game.cube is not None and game.cube.kind != "money":
+        raise ValueError(f"--cubeful is for money play; {GameSpec.of(game)} is a match (match-winning chances "
+                         "are not rolled out yet: give --game backgammon,cube=money)")  # fmt: skip
+    return game
+
+
+def with_cube(state: State, game: Game) -> State:
+    """A cubeless backgammon position as `game`'s (money, the cube centred); a state with the cube as it is."""
+    if state.cube is not None:
+        return state
+    if not isinstance(state, BackgammonState) or not state.is_chance():
+        raise ValueError(
+            "--cubeful from a cubeless stored game takes a position before a roll; pick another --ply-index"
+        )
+    if state.turn < 0:  # the opening roll
+        return game.initial_state()
+    return game.from_position_id(state.position_id(), None, state.turn)  # type: ignore[attr-defined]
+
+
 def start_position(args: argparse.Namespace) -> tuple[State, str]:
-    """The position to roll out and its label, from POSITION or --db/--game-id/--ply-index."""
+    """The position to roll out and its label, from POSITION or --db/--game-id/--ply-index (with --cubeful: in the
+    money game with the cube, `cubeful_game`)."""
     if (args.position is None) == (args.db is None):
         raise ValueError("give a POSITION or --db DB --game-id N --ply-index K (one of the two)")
     if args.db is None:
         if args.game_id is not None or args.ply_index is not None:
             raise ValueError("--game-id and --ply-index go with --db DB")
-        game = (args.game or GameSpec.parse("backgammon")).make()
+        game = cubeful_game(args.game) if args.cubeful else (args.game or GameSpec.parse("backgammon")).make()
         return game.parse_position(args.position), args.position
     if args.game_id is None or args.ply_index is None:
         raise ValueError("--db needs --game-id N (the stored game) and --ply-index K (the plays before the position)")
@@ -98,6 +138,10 @@ def start_position(args: argparse.Namespace) -> tuple[State, str]:
     if plays < args.ply_index or state.is_terminal():
         last = plays - 1 if state.is_terminal() else plays  # the position after the last play may be the end
         raise ValueError(f"{record.label} has {plays} plays; --ply-index must be 0..{last} (a position in play)")
+    if args.cubeful:
+        if state.game.cube is not None and state.game.cube.kind != "money":
+            raise ValueError(f"--cubeful is for money play; {record.label} is of a match (not rolled out yet)")
+        state = with_cube(state, state.game if state.game.cube is not None else cubeful_game(None))
     return state, f"{record.label}, after {plays} plays"
 
 
@@ -136,11 +180,48 @@ def text_report(result: RolloutResult, label: str, agent: str, state: State) -> 
     return "\n".join(lines) + "\n"
 
 
+def cubeful_report(result: CubefulRollout, label: str, agent: str, state: State) -> str:
+    """The cubeful rollout as lines: the equity as played, then no double / double-take / double-pass and the action."""
+    r = result.played
+    names = state.game.player_names
+    rules = state.game.cube
+    cube = state.cube
+    owner = "centred" if cube is None or cube.owner is None else f"{names[cube.owner]}'s"
+    money = ", ".join(w for w in ("Jacoby" if rules is not None and rules.jacoby else "",
+                                  "beavers" if rules is not None and rules.beavers else "") if w)  # fmt: skip
+    how = ", ".join(
+        w
+        for w in (
+            f"{r.trials} trials",
+            agent,
+            "variance reduction" if r.variance_reduction else "no variance reduction",
+            f"{r.stratify} quasi-random roll{'s' if r.stratify != 1 else ''}" if r.stratify else "",
+            f"seed {r.seed}",
+        )
+        if w
+    )
+    lines = [f"cubeful rollout of {label}: {how}",
+             f"money play{f' ({money})' if money else ''}, cube {result.cube} {owner}; equities per unit of the cube",
+             f"equity for {names[r.player]} as played ({result.played_as or 'no cube decision'}): "
+             f"{r.equity:+.4f} ± {r.equity_se:.4f} (s.e.)"]  # fmt: skip
+    if result.no_double is not None and result.double_take is not None:
+        nd, dt = result.no_double, result.double_take
+        gain = result.take_minus_no_double
+        lines += [f"  no double       {nd.equity:+.4f} ± {nd.equity_se:.4f}",
+                  f"  double, take    {dt.equity:+.4f} ± {dt.equity_se:.4f}"
+                  + (f"   (double/take - no double {gain[0]:+.4f} ± {gain[1]:.4f}, same dice)" if gain else ""),
+                  "  double, pass    +1.0000",
+                  f"proper cube action: {result.action()}"]  # fmt: skip
+    lines.append(f"plies per trial {r.plies.mean():.1f}; {r.seconds:.1f} s")
+    return "\n".join(lines) + "\n"
+
+
 def run(args: argparse.Namespace) -> int:
     """Read the position, make the agent, roll out, print."""
-    if args.cubeful:
-        raise ValueError("--cubeful is not available yet: rollouts are cubeless (money-play cubeful rollouts to come)")
     state, label = start_position(args)
+    if state.game.cube is not None and not args.cubeful:
+        raise ValueError(f"rollouts are cubeless unless --cubeful: {GameSpec.of(state.game)} has the doubling cube; "
+                         "add --cubeful (money play) or roll out the game without the cube")  # fmt: skip
     spec = agent_spec(args.agent, args.ply)
     agent = make_agent(spec, state.game, seed=args.seed)
     bar: Any = None
@@ -148,10 +229,16 @@ def run(args: argparse.Namespace) -> int:
         if not args.no_progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=args.trials, desc="rollout", unit="trial", leave=False, file=sys.stderr)
-        result = rollout(agent, state, trials=args.trials, truncate=args.truncate, seed=args.seed,
-                         variance_reduction=not args.no_vr, stratify=args.stratify,
-                         progress=bar.update if bar is not None else None)  # fmt: skip
+            choices = 2 if args.cubeful and state.cube is not None and state.cube.decision == "double" else 1
+            bar = tqdm(total=args.trials * choices, desc="rollout", unit="trial", leave=False, file=sys.stderr)
+        progress = bar.update if bar is not None else None
+        result: RolloutResult | CubefulRollout
+        if args.cubeful:
+            result = cubeful_rollout(agent, state, trials=args.trials, seed=args.seed, variance_reduction=not args.no_vr,
+                                     stratify=args.stratify, progress=progress, truncate=args.truncate)  # fmt: skip
+        else:
+            result = rollout(agent, state, trials=args.trials, truncate=args.truncate, seed=args.seed,
+                             variance_reduction=not args.no_vr, stratify=args.stratify, progress=progress)  # fmt: skip
     finally:
         if bar is not None:
             bar.close()
@@ -159,6 +246,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         out = {"position": label, "agent": spec, **result.to_json()}
         sys.stdout.write(json.dumps(out) + "\n")
+    elif isinstance(result, CubefulRollout):
+        sys.stdout.write(cubeful_report(result, label, spec, state))
     else:
         sys.stdout.write(text_report(result, label, spec, state))
     return 0

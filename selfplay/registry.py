@@ -41,6 +41,7 @@ AGENT_KINDS: dict[str, str | type[Agent]] = {
     "dqn": "training.dqn.agent:DQNAgent",
     "reinforce": "training.pg.agent:ReinforceAgent",
     "ppo": "training.pg.agent:PPOAgent",
+    "muzero": "training.muzero.agent:MuZeroAgent",
 }
 
 # One line per sub-command module of `selfplay`, in --help order.
@@ -65,6 +66,7 @@ TRAINERS: list[str] = [
     "selfplay.trainers.alphazero",
     "selfplay.trainers.td",
     "selfplay.trainers.deeprl",
+    "selfplay.trainers.muzero",
 ]
 
 # One line per benchmark module of `selfplay bench` (the same code as benchmarks/).

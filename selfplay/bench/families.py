@@ -52,6 +52,7 @@ LEARNERS = {
     "dqn": Learner("dqn", "games", 8),
     "reinforce": Learner("reinforce", "games", 8),
     "ppo": Learner("ppo", "games", 8),
+    "muzero": Learner("muzero", "iteration", 4),
 }
 
 # The fixed anchors of each game's table (random first: the 0 of the Elo scale); --anchors replaces them.

@@ -116,12 +116,15 @@ def tally_games(
                 todo.append((tally, g, game, seat))
     if not todo:
         raise ValueError(f"{db} has no backgammon game of {', '.join(agents)} (agents are named as stored)")
+    analysed: dict[int, Any] = {}  # game id -> its analysis: a game of two listed agents is judged once
     try:
         for tally, g, game, seat in todo:
-            judge = judges.get(g.game)
-            if judge is None:
-                judge = judges[g.game] = make_agent(judge_spec, game)
-            analysis = analyse(game, game.initial_state(), g.actions, judge)
+            analysis = analysed.get(g.id)
+            if analysis is None:
+                judge = judges.get(g.game)
+                if judge is None:
+                    judge = judges[g.game] = make_agent(judge_spec, game)
+                analysis = analysed[g.id] = analyse(game, game.initial_state(), g.actions, judge)
             for move in analysis.moves:
                 if move.player != seat or move.forced:
                     continue

@@ -83,6 +83,7 @@ REFUSED = {  # kind -> a spec; refused for the cube game before any file is read
     "dqn": "dqn:no-such.pt",
     "reinforce": "reinforce:no-such.pt",
     "ppo": "ppo:no-such.pt",
+    "muzero": "muzero:no-such.pt",
 }
 
 

@@ -11,10 +11,8 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	# torch first and pinned: this machine has the CPU wheel; unpinned torch is a multi-GB CUDA build.
 	# Ray (the ray extra) does not depend on torch, so the pinned CPU wheel satisfies everything.
-	# --no-compile: byte-compiling every file of torch and ray took ~40 s of the install; Python compiles (and caches)
-	# only the modules a run imports.
-	$(PY) -m pip install --quiet --no-compile torch==2.13.0
-	$(PY) -m pip install --quiet --no-compile -e '.[dev,ray,web]'
+	$(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -e '.[dev,ray,web]'
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -30,8 +30,13 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {line}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every registered sub-command."""
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every registered sub-command, or (given `argv` that names one) with that one only.
+
+    A command module is named after its command (`selfplay.commands.arena`: `arena`), so `selfplay arena ...`
+    registers the arena alone and does not import every learner (torch: ~2 s of start-up); `--help`, no
+    command, an unknown one, or a module that adds some other command, register them all.
+    """
     parser = Parser(
         prog="selfplay",
         description="Board-game self-play research platform: engines, search, learners and an arena.",
@@ -40,9 +45,33 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"selfplay {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
+    named = _named_module(argv)
+    if named is not None:
+        importlib.import_module(named).register(sub)
+        if argv is not None and _command_word(argv) in sub.choices:
+            return parser
+        return build_parser()  # the module added another command: every one, as without argv
     for module_name in COMMANDS:
         importlib.import_module(module_name).register(sub)
     return parser
+
+
+def _command_word(argv: Sequence[str]) -> str | None:
+    """The first word of `argv` that is not an option (the command), or None before any (`--help`, `--version`)."""
+    for word in argv:
+        if word.startswith("-"):
+            return None  # an option before the command: top-level help or version, every command listed
+        return word
+    return None
+
+
+def _named_module(argv: Sequence[str] | None) -> str | None:
+    """The command module named like `argv`'s command (the last part of its module name), if exactly one is."""
+    word = None if argv is None else _command_word(argv)
+    if word is None:
+        return None
+    matches = [m for m in COMMANDS if m.rsplit(".", 1)[-1] == word]
+    return matches[0] if len(matches) == 1 else None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -65,13 +94,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     for module_name in COMMANDS:  # a command may give its default mode (`arena ...` = `arena run ...`)
         rewrite = getattr(importlib.import_module(module_name), "default_mode", None)
         if rewrite is not None:
             argv = rewrite(argv)
-    args = parser.parse_args(argv)
+    args = build_parser(argv).parse_args(argv)
     try:
         status = args.func(args)
         sys.stdout.flush()  # a closed pipe shows here, not as a traceback at exit

@@ -10,8 +10,9 @@ loads no learner and no torch:
 - `BENCHMARKS`: the modules of `selfplay bench NAME`.
 
 A command, trainer or benchmark module has `register(subparsers)`, which adds its parser(s) and
-sets `func` (called with the parsed args, returns an exit status). Add an extension with one line
-here, or at run time (tests, plug-ins) with `register_agent`, `register_command`,
+sets `func` (called with the parsed args, returns an exit status). A command module named after its
+command (`selfplay.commands.arena`) is the only one `selfplay arena ...` imports (a fast start; any other
+name still works, with every module imported). Add an extension with one line here, or at run time (tests, plug-ins) with `register_agent`, `register_command`,
 `register_trainer` or `register_benchmark`; a run-time entry lives in this process only (arena
 worker processes started by spawn do not see it). The games' own tables are in games/registry.py.
 README.md and docs/DESIGN.md ("Adding a game", "Adding an agent", "Adding a learner") list every

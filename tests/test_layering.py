@@ -20,7 +20,11 @@ LAYERS = ("games", "mcts", "training", "selfplay")  # each may import only from 
 TEST_KITS = {"games/testing.py", "games/batched/testing.py"}  # conformance suites for users and tests
 # Function-level imports of project modules that remain, each for a reason other than dodging a cycle
 # (docs/DESIGN.md, "Imports"): "file": {"module", ...}. Registry strings ("module:attr") are not counted here.
-LAZY_IMPORTS_ALLOWED: dict[str, set[str]] = {}
+LAZY_IMPORTS_ALLOWED: dict[str, set[str]] = {
+    # `selfplay bench NAME` imports every benchmark module to build its parser: this one's torch (via the
+    # thread pin) would add ~2 s to every `selfplay bench` start, so it is imported where the benchmark runs.
+    "selfplay/bench/move_error.py": {"training.threads"},
+}
 
 
 def modules(packages: tuple[str, ...] = LAYERS) -> list[Path]:

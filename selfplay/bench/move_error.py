@@ -50,7 +50,6 @@ from selfplay.baselines.gnubg import (
     gnubg_board,
 )
 from training.run import atomic_write
-from training.threads import torch_threads
 
 
 def sample_states(db: Path, n: int, seed: int) -> tuple[list[BackgammonState], list[object]]:
@@ -229,6 +228,8 @@ def run(args: argparse.Namespace) -> int:
     """Judge the positions, score each agent, print the table."""
     if not args.db.is_file():
         raise ValueError(f"--db {args.db}: no such file (give an arena database of backgammon games)")
+    from training.threads import torch_threads  # here, not at the top: `selfplay bench` starts without torch
+
     torch_threads(1)
     game = games.make("backgammon")
     try:

@@ -179,3 +179,15 @@ def test_the_rating_plot_stays_readable_with_twelve_agents():
     colours = {tuple(line.get_color()) if not isinstance(line.get_color(), str) else line.get_color()
                for line in ax.get_lines()}  # fmt: skip
     assert len(colours) == 12
+
+
+def test_a_named_command_starts_without_importing_every_learner():
+    # `selfplay arena ...` registers the arena alone: no trainer module, so no torch (~2 s of start-up)
+    code = (
+        "import sys; from selfplay.cli import build_parser; p = build_parser(['arena', '--help']); "
+        "print('torch' in sys.modules, sorted(p._subparsers._group_actions[0].choices)); "
+        "build_parser(['--help']); print('torch' in sys.modules)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    lazy, everything = proc.stdout.splitlines()
+    assert lazy == "False ['arena']" and everything == "True"

@@ -1,4 +1,4 @@
-"""`selfplay train NAME`: the learners (alphazero, td, tabular, dqn, reinforce, ppo)."""
+"""`selfplay train NAME`: the learners (alphazero, td, tabular, dqn, reinforce, ppo, muzero)."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add `train` and its trainers."""
     p = sub.add_parser(
         "train",
-        help="train a learner (alphazero, td, tabular, dqn, reinforce, ppo)",
+        help="train a learner (alphazero, td, tabular, dqn, reinforce, ppo, muzero)",
         description=DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

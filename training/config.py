@@ -18,7 +18,7 @@ import copy
 import inspect
 import tomllib
 from collections.abc import Callable, Sequence
-from dataclasses import MISSING, asdict, fields
+from dataclasses import MISSING, asdict, fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -186,3 +186,42 @@ def add_set_option(parser: argparse.ArgumentParser, example: str) -> None:
 def flag_values(args: argparse.Namespace) -> dict[str, Any]:
     """{field: value} of the generated config flags given on the command line."""
     return {name: getattr(args, name) for name in getattr(args, "config_flags", []) if getattr(args, name) is not None}
+
+
+def build_sections(cls: type, values: dict[str, Any], prefix: str = "") -> Any:
+    """A dataclass config (sections as nested dataclasses) from nested dicts: unknown keys and wrong types are
+    one-line errors naming the key (the AlphaZero and MuZero configs)."""
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        where = f"[{prefix.rstrip('.')}] " if prefix else ""
+        raise ValueError(f"unknown config keys {where}{[prefix + u for u in unknown]}; known: {sorted(known)}")
+    kwargs: dict[str, Any] = {}
+    for name, value in values.items():
+        f = known[name]
+        default = f.default_factory() if f.default_factory is not MISSING else f.default  # type: ignore[misc]
+        if is_dataclass(default):
+            if not isinstance(value, dict):
+                raise ValueError(f"config key {prefix + name!r} is a section (a TOML table), got {value!r}")
+            kwargs[name] = build_sections(type(default), value, prefix + name + ".")
+        else:
+            kwargs[name] = coerce_value(prefix + name, default, value)
+    return cls(**kwargs)
+
+
+def coerce_value(name: str, default: Any, value: Any) -> Any:
+    """`value` checked against the default's type (ints accepted for floats)."""
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+    elif isinstance(default, float):
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        value = float(value) if ok else value
+    elif isinstance(default, int):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif isinstance(default, list):
+        ok = isinstance(value, list)
+    else:
+        ok = isinstance(value, type(default))
+    if not ok:
+        raise ValueError(f"config key {name!r} must be a {type(default).__name__}, got {value!r}")
+    return value

@@ -7,7 +7,7 @@ a bare string). Unknown keys are an error naming the known ones.
 
 from __future__ import annotations
 
-from dataclasses import MISSING, asdict, dataclass, field, fields, is_dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -158,7 +158,7 @@ class MuZeroConfig:
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> MuZeroConfig:
         """A config from nested dicts; unknown keys are an error naming the known ones."""
-        return _build(cls, values, "")
+        return shared.build_sections(cls, values)
 
     def with_overrides(self, overrides: list[str]) -> MuZeroConfig:
         """A copy with `section.field=value` overrides applied (values read as TOML)."""
@@ -166,41 +166,6 @@ class MuZeroConfig:
         for item in overrides:
             shared.apply_set(values, item)
         return MuZeroConfig.from_dict(values)
-
-
-def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
-    known = {f.name: f for f in fields(cls)}
-    unknown = sorted(set(values) - set(known))
-    if unknown:
-        where = f"[{prefix.rstrip('.')}] " if prefix else ""
-        raise ValueError(f"unknown config keys {where}{[prefix + u for u in unknown]}; known: {sorted(known)}")
-    kwargs: dict[str, Any] = {}
-    for name, value in values.items():
-        f = known[name]
-        default = f.default_factory() if f.default_factory is not MISSING else f.default  # type: ignore[misc]
-        if is_dataclass(default):
-            if not isinstance(value, dict):
-                raise ValueError(f"config key {prefix + name!r} is a section (a TOML table), got {value!r}")
-            kwargs[name] = _build(type(default), value, prefix + name + ".")
-        else:
-            kwargs[name] = _coerce(prefix + name, default, value)
-    return cls(**kwargs)
-
-
-def _coerce(name: str, default: Any, value: Any) -> Any:
-    """`value` checked against the default's type (ints accepted for floats)."""
-    if isinstance(default, bool):
-        ok = isinstance(value, bool)
-    elif isinstance(default, float):
-        ok = isinstance(value, int | float) and not isinstance(value, bool)
-        value = float(value) if ok else value
-    elif isinstance(default, int):
-        ok = isinstance(value, int) and not isinstance(value, bool)
-    else:
-        ok = isinstance(value, type(default))
-    if not ok:
-        raise ValueError(f"config key {name!r} must be a {type(default).__name__}, got {value!r}")
-    return value
 
 
 def load_config(path: str | Path | None, overrides: list[str] | None = None) -> MuZeroConfig:

@@ -18,6 +18,8 @@ from typing import Any
 
 import torch
 
+from games import Game
+from games import make as make_game
 from training.run import atomic_target
 
 FORMAT = "selfplay-checkpoint"
@@ -104,3 +106,22 @@ def load_weights(net: Any, model: dict[str, Any], path: str | Path) -> None:
         raise CheckpointError(
             f"{path}: weights do not fit the network of its config ({str(e).splitlines()[0]})"
         ) from None
+
+
+def trained_game(path: str | Path, game: Game, options: dict[str, Any]) -> Game:
+    """The game a checkpoint's network was trained on (its `game_options`), which encodes its inputs: `game` or a relative.
+
+    A cubeless network plays the cube games of the same scoring (its outputs stay cubeless; the cube
+    decisions are the agent's), and a network trained with an observation option (backgammon's hand
+    features) plays the game without it: the trained game encodes the states of either.
+    """
+    if options == game.options:
+        return game
+    try:
+        trained = make_game(game.name, **options)
+    except (TypeError, ValueError) as e:
+        raise CheckpointError(f"{path}: bad game options {options} ({e})") from None
+    scoring_differs = trained.options.get("scoring") != game.options.get("scoring")
+    if trained.cube is not None or (game.cube is not None and scoring_differs):
+        raise CheckpointError(f"{path} was trained for {trained!r}; it plays that game or its cube games, not {game!r}")
+    return trained

@@ -40,6 +40,11 @@ def name_only_game_type(learner: str):  # noqa: ANN201 - an argparse type
     return parse
 
 
+def spec_text_game_type(text: str) -> str:
+    """A --game type for learners whose config records the game as text: the canonical spec ('backgammon,features=hand')."""
+    return str(game_type(text))
+
+
 def game_help(what: str = "the game") -> str:
     """Help text for a --game flag: what it names, the games, the option syntax."""
     return f"{what}: {', '.join(games.names())}, with options as NAME,key=value (e.g. backgammon,cube=money)"
@@ -55,4 +60,4 @@ def add_game_argument(
                    help=game_help(what) + default_text, **kw)  # fmt: skip
 
 
-__all__ = ["GAME_METAVAR", "add_game_argument", "game_help", "game_type", "name_only_game_type"]
+__all__ = ["GAME_METAVAR", "add_game_argument", "game_help", "game_type", "name_only_game_type", "spec_text_game_type"]

@@ -16,10 +16,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from games import make
 from games.spec import GameSpec
 from selfplay.arena.evaluate import ArenaEvaluator
-from selfplay.commands.gamearg import add_game_argument, name_only_game_type
+from selfplay.commands.gamearg import add_game_argument, spec_text_game_type
 from training import checkpoints, config
 from training.alphazero.agent import agent_spec, export_network, parse_play_defaults
 from training.alphazero.config import AlphaZeroConfig, check_resumable
@@ -39,6 +38,12 @@ def default_config(game: str) -> Path | None:
     return None
 
 
+def same_game(flag: str, configured: str) -> bool:
+    """Whether `--game FLAG` names the configured game: the same game, and the same options where FLAG gives any."""
+    given, have = GameSpec.parse(flag), GameSpec.parse(configured)
+    return given.name == have.name and (not given.options or given == have)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add `train alphazero`."""
 
@@ -48,7 +53,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Self-play -> train -> evaluate iterations into --out; resumable with --resume.",
         epilog=f"Config precedence: {config.PRECEDENCE} (section fields: --set section.field=value).",
     )
-    add_game_argument(p, type=name_only_game_type("alphazero"), what="game (default: the config's, else tictactoe)")
+    add_game_argument(
+        p,
+        type=spec_text_game_type,
+        what="game (default: the config's, else tictactoe; a bare name keeps the config's options)",
+    )
     p.add_argument("--out", required=True, help="run folder, e.g. runs/ttt")
     p.add_argument("--config", default=None, help="TOML config (default configs/alphazero-GAME.toml)")
     config.add_flags(p, AlphaZeroConfig, skip=("game", "device"))
@@ -81,18 +90,20 @@ def build_config(args: argparse.Namespace) -> Any:
     saved = Path(args.out) / "config.toml"
     resuming = args.resume and saved.is_file()
     layers = [config.load_toml(saved)] if resuming else []
-    path = args.config or (None if resuming else default_config(args.game or "tictactoe"))
+    path = args.config or (
+        None if resuming else default_config(GameSpec.parse(args.game).name if args.game else "tictactoe")
+    )
     if path is not None:
         layers.append(config.load_toml(path))
-        if args.game and args.config and layers[-1].get("game", AlphaZeroConfig.game) != args.game:
+        if args.game and args.config and not same_game(args.game, layers[-1].get("game", AlphaZeroConfig.game)):
             raise ValueError(f"{args.config} is a config for {layers[-1].get('game')!r}, not --game {args.game!r}")
     flags = config.flag_values(args)
-    if args.game and not resuming:
-        flags["game"] = args.game
+    if args.game and not resuming and (GameSpec.parse(args.game).options or path is None):
+        flags["game"] = args.game  # a bare name keeps the config's game options (features=hand)
     if args.device:
         flags["device"] = args.device
     cfg = AlphaZeroConfig.from_dict(config.resolve(AlphaZeroConfig, layers, flags, args.set))
-    if args.game and cfg.game != args.game:
+    if args.game and not same_game(args.game, cfg.game):
         raise ValueError(f"the run in {args.out} is for {cfg.game!r}, not --game {args.game!r}")
     cfg.check()
     return cfg
@@ -122,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
         check_writable(args.export, "--export")
     cfg = build_config(args)
     if args.resume:
-        latest = checkpoints.load(Path(args.out) / "latest.pt", kind=KIND, game=cfg.game)
+        latest = checkpoints.load(Path(args.out) / "latest.pt", kind=KIND, game=GameSpec.parse(cfg.game).name)
         check_resumable(AlphaZeroConfig.from_dict(latest["config"]), cfg)  # a config clash is said first
         done = int(latest["step"])
         check_more_to_do(args.out, done, cfg.iterations, "--iterations", "iterations", "exporting" * bool(args.export))
@@ -133,7 +144,9 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     if args.export:
         src = args.export_from or Path(args.out) / "best.pt"
-        print(f"exported: {export_network(src, args.export, make(cfg.game), args.play_defaults)} (from {src})")
+        print(
+            f"exported: {export_network(src, args.export, GameSpec.parse(cfg.game).make(), args.play_defaults)} (from {src})"
+        )
     trained = sum(1 for row in rows if row.get("iteration", 0) > 0)  # not the initial network's row (iteration 0)
     print(
         f"{trained} iteration{'s' if trained != 1 else ''} in {wall:.1f} s; best network: az:{Path(args.out) / 'best.pt'},sims={cfg.eval.sims or cfg.mcts.sims}"

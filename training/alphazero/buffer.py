@@ -68,7 +68,9 @@ def save_iteration(folder: Path, iteration: int, samples: Samples) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"iter-{iteration:04d}.npz"
     with atomic_target(path) as tmp, open(tmp, "wb") as f:
-        np.savez_compressed(f, obs=samples.obs, policy=samples.policy, value=samples.value, legal=samples.legal)
+        np.savez_compressed(
+            f, obs=samples.obs, policy=samples.policy, value=samples.value, legal=samples.legal, outcome=samples.outcome
+        )
     return path
 
 
@@ -99,7 +101,9 @@ def load_window(folder: Path, capacity: int, obs_shape: tuple[int, ...], num_act
             break
     for it, path in reversed(chosen):
         with np.load(path) as z:
-            samples = Samples(z["obs"], z["policy"], z["value"], z["legal"])
+            # files written before the outcome was kept: the outcome is unknown (0), which only "levels" heads read
+            outcome = z["outcome"] if "outcome" in z.files else np.zeros(len(z["value"]), np.float32)
+            samples = Samples(z["obs"], z["policy"], z["value"], z["legal"], outcome)
         if samples.obs.shape[1:] != tuple(obs_shape) or samples.policy.shape[1] != num_actions:
             raise ValueError(f"{path}: samples of shape {samples.obs.shape[1:]} do not fit this game")
         buffer.add(it, samples)

@@ -11,7 +11,10 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from games.spec import GameSpec
 from training import config as shared
+
+VALUE_HEADS = ("scalar", "levels")
 
 
 @dataclass
@@ -27,6 +30,10 @@ class NetConfig:
     global_pool: int = 0
     """planes: every this many-th residual block adds a global pooling bias (KataGo: the mean and max of each
     channel over the board, through a linear layer, added to every point; 0: none)"""
+    value_head: str = "scalar"
+    """scalar (tanh of the expected payoff / max_payoff) or levels (TD-Gammon's outputs: for m = max_payoff,
+    P(payoff >= k) and P(payoff <= -k), k = 1..m, learned from the game's outcome by cross-entropy; the value is
+    their equity / max_payoff, which also learns the selfplay value target)"""
 
 
 @dataclass
@@ -192,13 +199,19 @@ class AlphaZeroConfig:
 
     def check(self) -> None:
         """ValueError naming the first field out of range."""
+        try:
+            game = GameSpec.parse(self.game).make()
+        except ValueError as e:
+            raise ValueError(f"game: {e}") from None
         checks = [
+            (game.cube is None, f"game {self.game!r}: AlphaZero learns cubeless games (the network has no cube model)"),
             (self.iterations >= 1, "iterations must be >= 1"),
             (self.device in ("cpu", "cuda", "mps"), "device must be cpu, cuda or mps"),
             (self.threads >= 0, "threads must be >= 0"),
             (self.backend in ("local", "ray"), "backend must be local or ray"),
             (self.net.channels >= 1 and self.net.blocks >= 0, "net.channels must be >= 1 and net.blocks >= 0"),
             (self.net.global_pool >= 0, "net.global_pool must be >= 0"),
+            (self.net.value_head in VALUE_HEADS, f"net.value_head must be one of {', '.join(VALUE_HEADS)}"),
             (self.mcts.sims >= 1, "mcts.sims must be >= 1"),
             (0.0 <= self.mcts.full_search_prob <= 1.0, "mcts.full_search_prob must be in [0, 1]"),
             (self.mcts.fast_sims >= 0, "mcts.fast_sims must be >= 0"),
@@ -274,7 +287,7 @@ def to_toml(cfg: AlphaZeroConfig) -> str:
 
 
 # Fields a resumed run must keep: the network's shape and the game (anything else may change).
-FIXED = ("game", "net.channels", "net.blocks", "net.value_hidden")
+FIXED = ("game", "net.channels", "net.blocks", "net.value_hidden", "net.value_head")
 
 
 def check_resumable(saved: AlphaZeroConfig, new: AlphaZeroConfig) -> None:

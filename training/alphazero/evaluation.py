@@ -82,7 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("checkpoint", help="an alphazero checkpoint (best.pt, models/...)")
     args = p.parse_args(argv)
     ckpt = checkpoints.load(args.checkpoint, kind="alphazero")
-    game = games.make(ckpt["game"])
+    game = games.make(ckpt["game"], **(ckpt.get("game_options") or {}))
     net = make_net(game, NetConfig(**ckpt["config"]["net"]))
     net.load_state_dict(ckpt["model"])
     a = minimax_agreement(game, net)

@@ -42,6 +42,7 @@ import numpy as np
 import torch
 
 import games
+from games.spec import GameSpec
 from training.alphazero.config import AlphaZeroConfig, NetConfig
 from training.alphazero.net import CachedEvaluator, InferenceNet, load_numpy_state, make_net, resolve_device
 from training.threads import torch_threads
@@ -119,7 +120,7 @@ class Model:
     def __init__(
         self, game_name: str, net: dict[str, Any], device: str, max_batch: int, fixed_batch: bool, precision: str
     ):
-        game = games.make(game_name)
+        game = GameSpec.parse(game_name).make()
         self.device = torch.device(resolve_device(device))
         self.net = make_net(game, NetConfig(**net)).to(self.device).eval()
         self.precision = precision
@@ -173,7 +174,7 @@ class Model:
 def model_args(game: games.Game, cfg: AlphaZeroConfig, device: str) -> tuple:
     """The picklable arguments of `Model` for a run."""
     sp = cfg.selfplay
-    return (game.name, asdict(cfg.net), device, sp.max_batch, sp.fixed_batch, sp.precision)
+    return (str(GameSpec.of(game)), asdict(cfg.net), device, sp.max_batch, sp.fixed_batch, sp.precision)
 
 
 # --- workers' side ----------------------------------------------------------------------------------

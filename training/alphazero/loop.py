@@ -29,11 +29,12 @@ from tqdm import tqdm
 
 import games
 from games.base import derive_seed
+from games.spec import GameSpec
 from training import checkpoints
 from training.alphazero import buffer as replay
 from training.alphazero.config import AlphaZeroConfig, check_resumable, to_toml
 from training.alphazero.evaluation import minimax_agreement
-from training.alphazero.net import l2_penalty, make_net, resolve_device, state_dict_numpy
+from training.alphazero.net import head_value, l2_penalty, level_targets, make_net, resolve_device, state_dict_numpy
 from training.alphazero.selfplay import SelfPlayPool
 from training.evaluation import EvalRequest, Evaluator, Opponent
 from training.run import RunFolder
@@ -63,9 +64,11 @@ def save_net(
     path: Path, cfg: AlphaZeroConfig, model: dict[str, torch.Tensor], step: int, extra: dict | None = None
 ) -> None:
     """An alphazero checkpoint (atomic)."""
+    spec = GameSpec.parse(cfg.game)  # the game's name, and its options (observation features) beside it
     checkpoints.save(
-        path, kind=KIND, game=cfg.game, model=model, config=cfg.to_dict(), step=step, encoding=ENCODING, extra=extra
-    )
+        path, kind=KIND, game=spec.name, game_options=spec.make().options, model=model, config=cfg.to_dict(),
+        step=step, encoding=ENCODING, extra=extra,
+    )  # fmt: skip
 
 
 def train_run(
@@ -83,7 +86,7 @@ def train_run(
     run = RunFolder(out, width=4)
     run.check(resume)
     out = run.path
-    game = games.make(cfg.game)
+    game = GameSpec.parse(cfg.game).make()
     device = resolve_device(cfg.device)  # self-play resolves it the same way (SelfPlayPool)
     latest_path, best_path = run.latest, run.best
     buffer_dir = out / "buffer"
@@ -94,7 +97,7 @@ def train_run(
     net = make_net(game, cfg.net, seed=derive_seed(cfg.seed, "init")).to(device)
     optimizer = make_optimizer(cfg, net)
     if resume:
-        ckpt = checkpoints.load(latest_path, kind=KIND, game=cfg.game)
+        ckpt = checkpoints.load(latest_path, kind=KIND, game=game.name)
         check_resumable(AlphaZeroConfig.from_dict(ckpt["config"]), cfg)
         net.load_state_dict(ckpt["model"])
         optimizer.load_state_dict(ckpt["extra"]["optimizer"])
@@ -167,8 +170,12 @@ def train_run(
                 target_pi = torch.tensor(batch.policy, device=device)  # [B, A]
                 target_v = torch.tensor(batch.value, device=device)  # [B]
                 legal = torch.tensor(batch.legal, device=device)  # [B, A]
-                logits, value = net(obs, legal)  # [B, A], [B]
+                logits, raw = net.heads(obs, legal)  # [B, A], [B, 1 or 2m]
+                value = head_value(raw, net.levels, net.max_payoff)  # [B]
                 loss_v = F.mse_loss(value, target_v)
+                if net.levels:  # the outcome's levels too (gammons apart from wins), by cross-entropy
+                    outcome = torch.tensor(batch.outcome, device=device)  # [B]
+                    loss_v = loss_v + F.binary_cross_entropy_with_logits(raw, level_targets(outcome, net.levels))
                 loss_p = -(target_pi * F.log_softmax(logits, dim=-1)).sum(-1).mean()
                 loss_l2 = cfg.train.l2 * l2_penalty(net)
                 loss = loss_v + loss_p + loss_l2

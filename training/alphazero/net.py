@@ -4,7 +4,8 @@ Planes [C, H, W] (tic-tac-toe, checkers): 3x3 conv stem, then `blocks` residual 
 (conv-BN-ReLU-conv-BN, skip, ReLU; with `global_pool` = k every k-th block adds, after its first
 convolution, a per-channel bias computed from the mean and max of each channel over the board).
 Flat vectors [D] (backgammon): the same tower with linear layers. Heads: policy logits over `game.num_actions` (illegal actions masked before the
-softmax), value tanh in [-1, 1] (expected payoff / `game.max_payoff`, from the mover's view).
+softmax), value in [-1, 1] (expected payoff / `game.max_payoff`, from the mover's view): a tanh ("scalar"), or
+("levels", m = max_payoff) the equity of 2m sigmoids P(payoff >= k), P(payoff <= -k), k = 1..m (`head_value`).
 `NetEvaluator` is the `mcts` evaluator protocol over such a network, run through an `InferenceNet`:
 a copy with batch norm folded into the layers before it, channels-last planes, and optionally
 bfloat16 arithmetic on CPUs that multiply it in hardware (AMX, AVX-512 BF16).
@@ -70,13 +71,35 @@ class LinearBlock(nn.Module):
         return F.relu(x + self.bn2(self.fc2(y)))
 
 
+def level_count(value_head: str, max_payoff: float) -> int:
+    """m, the payoff levels of a "levels" value head (round(max_payoff), at least 1); 0 for a scalar head."""
+    return max(1, round(max_payoff)) if value_head == "levels" else 0
+
+
+def head_value(raw: torch.Tensor, levels: int, max_payoff: float) -> torch.Tensor:
+    """The value head's raw outputs [B, 1 or 2m] -> value [B] in [-1, 1]: tanh, or the levels' equity / max_payoff."""
+    if not levels:
+        return torch.tanh(raw).squeeze(-1)
+    p = torch.sigmoid(raw.float())  # [B, 2m]: P(payoff >= k), then P(payoff <= -k)
+    return ((p[:, :levels].sum(-1) - p[:, levels:].sum(-1)) / max_payoff).to(raw.dtype)
+
+
+def level_targets(outcome: torch.Tensor, levels: int) -> torch.Tensor:
+    """Final payoffs [B] (points, mover's view) -> the levels' targets [B, 2m]: payoff >= k, then payoff <= -k."""
+    ks = torch.arange(1, levels + 1, device=outcome.device, dtype=outcome.dtype)
+    return torch.cat([outcome[:, None] >= ks - 1e-6, outcome[:, None] <= -ks + 1e-6], dim=1).to(outcome.dtype)
+
+
 class PolicyValueNet(nn.Module):
     """obs [B, *observation_shape] (+ legal mask [B, A]) -> (masked logits [B, A], value [B])."""
 
-    def __init__(self, observation_shape: Sequence[int], num_actions: int, config: NetConfig):
+    def __init__(self, observation_shape: Sequence[int], num_actions: int, config: NetConfig, max_payoff: float = 1.0):
         super().__init__()
         self.observation_shape = tuple(observation_shape)
         self.num_actions = num_actions
+        self.levels = level_count(config.value_head, max_payoff)
+        self.max_payoff = float(max_payoff)
+        outputs = 2 * self.levels or 1
         c = config.channels
         if len(self.observation_shape) == 3:
             planes, h, w = self.observation_shape
@@ -97,7 +120,7 @@ class PolicyValueNet(nn.Module):
                 nn.Flatten(),
                 nn.Linear(h * w, config.value_hidden),
                 nn.ReLU(),
-                nn.Linear(config.value_hidden, 1),
+                nn.Linear(config.value_hidden, outputs),
             )
         elif len(self.observation_shape) == 1:
             (d,) = self.observation_shape
@@ -105,19 +128,23 @@ class PolicyValueNet(nn.Module):
             self.tower = nn.Sequential(*[LinearBlock(c) for _ in range(config.blocks)])
             self.policy_head = nn.Linear(c, num_actions)
             self.value_head = nn.Sequential(
-                nn.Linear(c, config.value_hidden), nn.ReLU(), nn.Linear(config.value_hidden, 1)
+                nn.Linear(c, config.value_hidden), nn.ReLU(), nn.Linear(config.value_hidden, outputs)
             )
         else:
             raise ValueError(f"observation shape {self.observation_shape}: expected planes [C, H, W] or a vector [D]")
 
     def forward(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """(logits [B, A] with illegal actions at MASKED, value [B] in [-1, 1])."""
+        logits, raw = self.heads(obs, mask)
+        return logits, head_value(raw, self.levels, self.max_payoff)
+
+    def heads(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """(logits [B, A] with illegal actions at MASKED, the value head's raw outputs [B, 1 or 2m])."""
         x = self.tower(self.stem(obs))  # [B, C, H, W] or [B, C]
         logits = self.policy_head(x)  # [B, A]
         if mask is not None:
             logits = logits.masked_fill(~mask, MASKED)
-        value = torch.tanh(self.value_head(x)).squeeze(-1)  # [B]
-        return logits, value
+        return logits, self.value_head(x)
 
 
 def make_net(game: Game, config: NetConfig, seed: int | None = None) -> PolicyValueNet:
@@ -125,14 +152,25 @@ def make_net(game: Game, config: NetConfig, seed: int | None = None) -> PolicyVa
     if seed is not None:
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
-            return PolicyValueNet(game.observation_shape, game.num_actions, config)
-    return PolicyValueNet(game.observation_shape, game.num_actions, config)
+            return PolicyValueNet(game.observation_shape, game.num_actions, config, game.max_payoff)
+    return PolicyValueNet(game.observation_shape, game.num_actions, config, game.max_payoff)
 
 
-def encode(states: Sequence[State]) -> tuple[np.ndarray, np.ndarray]:
-    """(observations [N, *shape] float32 from each mover's view, legal masks [N, A] bool)."""
+def encode(states: Sequence[State], encoder: Game | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(observations [N, *shape] float32 from each mover's view, legal masks [N, A] bool).
+
+    `encoder`: the game the network was trained on when it is not the states' own (a network trained with
+    an observation option, backgammon's hand features, playing the game without it); it encodes the states.
+    """
     game = states[0].game
-    obs = np.stack([s.observation(s.current_player) for s in states])  # [N, *shape]
+    if encoder is None or encoder is game:
+        obs = np.stack([s.observation(s.current_player) for s in states])  # [N, *shape]
+    else:
+        movers = np.array([s.current_player for s in states])
+        obs = np.empty((len(states), *encoder.observation_shape), dtype=np.float32)
+        for player in np.unique(movers):
+            rows = np.flatnonzero(movers == player)
+            obs[rows] = encoder.observations([states[i] for i in rows], int(player))
     mask = np.zeros((len(states), game.num_actions), dtype=bool)  # [N, A]
     for i, s in enumerate(states):
         mask[i, s.legal_actions()] = True
@@ -148,8 +186,9 @@ class CachedEvaluator:
     (`training.alphazero.inference.ServerEvaluator`).
     """
 
-    def __init__(self, cache_size: int = 0):
+    def __init__(self, cache_size: int = 0, encoder: Game | None = None):
         self.cache_size = cache_size
+        self.encoder = encoder  # the trained game, where it encodes states of another (see `encode`)
         self.cache: dict[object, tuple[np.ndarray, float]] = {}
         self.encode_seconds = 0.0
         self.net_seconds = 0.0
@@ -177,7 +216,7 @@ class CachedEvaluator:
             todo = list(range(n))
         if todo:
             t0 = time.perf_counter()
-            obs, mask = encode([states[i] for i in todo])
+            obs, mask = encode([states[i] for i in todo], self.encoder)
             t1 = time.perf_counter()
             p, v = self.infer(obs, mask)
             self.net_seconds += time.perf_counter() - t1
@@ -205,8 +244,11 @@ class NetEvaluator(CachedEvaluator):
     It evaluates through an `InferenceNet` made here: load new weights into a new evaluator.
     """
 
-    def __init__(self, net: PolicyValueNet, device: str = "cpu", cache_size: int = 0, precision: str = "fp32"):
-        super().__init__(cache_size)
+    def __init__(
+        self, net: PolicyValueNet, device: str = "cpu", cache_size: int = 0, precision: str = "fp32",
+        encoder: Game | None = None,
+    ):  # fmt: skip
+        super().__init__(cache_size, encoder)
         self.net = net.eval()
         self.device = torch.device(device)
         self.inference = InferenceNet(net, device, precision)
@@ -268,6 +310,7 @@ class InferenceNet:
             raise ValueError(f"precision {precision!r}: expected one of {', '.join(PRECISIONS)}")
         self.device = torch.device(device)
         self.planes = len(net.observation_shape) == 3
+        self.levels, self.max_payoff = net.levels, net.max_payoff
         folded = fold_batch_norm(net).to(self.device)
         use_bf16 = self.device.type == "cpu" and (precision == "bf16" or (precision == "auto" and bf16_is_fast()))
         self.fp32 = self._prepare(folded)
@@ -289,8 +332,7 @@ class InferenceNet:
         ph, vh = folded.policy_head, folded.value_head
         return conv(folded.stem[0]), blocks, conv(ph[0]), linear(ph[4]), conv(vh[0]), linear(vh[4]), linear(vh[6])
 
-    @staticmethod
-    def _planes(weights: Any, x: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _planes(self, weights: Any, x: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """PolicyValueNet.forward on planes, folded: (masked logits [N, A], value [N])."""
         stem, blocks, p_conv, p_fc, v_conv, v_fc1, v_fc2 = weights
         x = F.relu_(F.conv2d(x, *stem, padding=1))  # [N, C, H, W]
@@ -301,7 +343,7 @@ class InferenceNet:
             x = F.relu_(F.conv2d(y, *c2, padding=1).add_(x))
         logits = F.linear(F.relu_(F.conv2d(x, *p_conv)).flatten(1), *p_fc).masked_fill_(~mask, MASKED)  # [N, A]
         v = F.relu_(F.linear(F.relu_(F.conv2d(x, *v_conv)).flatten(1), *v_fc1))
-        return logits, torch.tanh(F.linear(v, *v_fc2)).squeeze(-1)
+        return logits, head_value(F.linear(v, *v_fc2), self.levels, self.max_payoff)
 
     @torch.inference_mode()
     def __call__(self, obs: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ import os
 import random
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import astuple, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -28,6 +28,7 @@ import torch
 import games
 from games import State
 from games.base import sample_outcome
+from games.spec import GameSpec
 from mcts import MCTSConfig, SearchQueue, Tree
 from training.alphazero.config import AlphaZeroConfig
 from training.alphazero.inference import ServerEvaluator, ServerStats, start_server
@@ -45,12 +46,14 @@ from training.threads import torch_threads
 
 @dataclass
 class Samples:
-    """Training samples: obs [N, *shape], policy [N, A], value [N] (mover's view, in [-1, 1]), legal [N, A]."""
+    """Training samples: obs [N, *shape], policy [N, A], value [N] (mover's view, in [-1, 1]), legal [N, A],
+    outcome [N] (the game's final payoff to the mover, in points: the "levels" value head's target)."""
 
     obs: np.ndarray
     policy: np.ndarray
     value: np.ndarray
     legal: np.ndarray
+    outcome: np.ndarray
 
     def __len__(self) -> int:
         return len(self.value)
@@ -64,6 +67,7 @@ class Samples:
                 np.zeros((0, num_actions), np.float32),
                 np.zeros(0, np.float32),
                 np.zeros((0, num_actions), bool),
+                np.zeros(0, np.float32),
             )
         # C order whatever the parts' layout: symmetry views stack into permuted strides, which pickle
         # (local workers) flattens and Ray's zero-copy buffers keep; torch's kernels round by layout.
@@ -72,11 +76,12 @@ class Samples:
             np.ascontiguousarray(np.concatenate([p.policy for p in parts])),
             np.ascontiguousarray(np.concatenate([p.value for p in parts])),
             np.ascontiguousarray(np.concatenate([p.legal for p in parts])),
+            np.ascontiguousarray(np.concatenate([p.outcome for p in parts])),
         )
 
     def take(self, idx: np.ndarray | slice) -> Samples:
         """The samples at `idx`."""
-        return Samples(self.obs[idx], self.policy[idx], self.value[idx], self.legal[idx])
+        return Samples(self.obs[idx], self.policy[idx], self.value[idx], self.legal[idx], self.outcome[idx])
 
 
 @dataclass
@@ -263,19 +268,23 @@ def play_games(
         if not slot.may_resign and any(slot.would_resign):
             stats.resign_checks += 1
             stats.false_resigns += any(w and returns[p] >= returns[1 - p] for p, w in enumerate(slot.would_resign))
-        obs_l, pol_l, val_l, leg_l = [], [], [], []
+        obs_l, pol_l, val_l, leg_l, out_l = [], [], [], [], []
         mix = sp.value_target_mix
         g = lambda_returns(slot.trail, returns, game.max_payoff, sp.value_lambda)
-        for obs, pi, legal, _player, v, at in slot.history:
+        for obs, pi, legal, player, v, at in slot.history:
             target = (1.0 - mix) * g[at] + mix * v
             for o, p, lg in augment(game, obs, pi, legal) if sp.augment else [(obs, pi, legal)]:
                 obs_l.append(o)
                 pol_l.append(p)
                 leg_l.append(lg)
                 val_l.append(target)
+                out_l.append(returns[player])
         if obs_l:
+            f32 = np.float32
             parts.append(
-                Samples(np.stack(obs_l), np.stack(pol_l), np.asarray(val_l, dtype=np.float32), np.stack(leg_l))
+                Samples(
+                    np.stack(obs_l), np.stack(pol_l), np.asarray(val_l, f32), np.stack(leg_l), np.asarray(out_l, f32)
+                )
             )
             stats.samples += len(obs_l)
         if on_game is not None:
@@ -362,7 +371,7 @@ _worker_net: dict[tuple, PolicyValueNet] = {}
 
 
 def play_chunk(task: tuple, shared: dict[str, np.ndarray] | Any) -> tuple[Samples, Stats]:
-    """Worker entry: (chunk index, game name, config dict, n_games, seed) and the iteration's weights -> samples.
+    """Worker entry: (chunk index, game spec, config dict, n_games, seed) and the iteration's weights -> samples.
 
     `shared` is the weights (a network in this worker, on the run's device when this machine has it)
     or an inference server's address (`connect()`: this worker's leaves go there).
@@ -370,11 +379,11 @@ def play_chunk(task: tuple, shared: dict[str, np.ndarray] | Any) -> tuple[Sample
     _, game_name, cfg_dict, n_games, seed = task
     torch_threads(1)
     cfg = AlphaZeroConfig.from_dict(cfg_dict)
-    game = games.make(game_name)
+    game = GameSpec.parse(game_name).make()
     if hasattr(shared, "connect"):
         return play_games(game, ServerEvaluator(shared.connect(), cfg.selfplay.cache_size), cfg, n_games, seed)
     device = resolve_device(cfg.device)
-    key = (game_name, cfg.net.channels, cfg.net.blocks, cfg.net.value_hidden, device)
+    key = (game_name, *astuple(cfg.net), device)
     net = _worker_net.get(key)
     if net is None:
         net = _worker_net[key] = make_net(game, cfg.net).to(device)
@@ -418,7 +427,7 @@ class SelfPlayPool:
         sizes = chunk_sizes(cfg.selfplay.games, cfg.selfplay.parallel_games)
         if len(seeds) < len(sizes):
             raise ValueError(f"{len(sizes)} chunks need as many seeds, got {len(seeds)}")
-        tasks = [(i, game.name, cfg.to_dict(), n, seeds[i]) for i, n in enumerate(sizes)]
+        tasks = [(i, str(GameSpec.of(game)), cfg.to_dict(), n, seeds[i]) for i, n in enumerate(sizes)]
         out: dict[int, tuple[Samples, Stats]] = {}
         payload: Any = weights
         if cfg.uses_server(resolve_device(cfg.device)):

@@ -18,7 +18,6 @@ import numpy as np
 import torch
 
 from games import Game
-from games import make as make_game
 from games.agent import AgentSpecError
 from training import checkpoints
 from training.td.config import TDConfig
@@ -98,7 +97,7 @@ def load_checkpoint(path: str | Path, game: Game) -> tuple[TDNetwork, Head, TDCo
         raise checkpoints.CheckpointError(
             f"{path} uses observation encoding {payload.get('encoding')}, this code reads {ENCODING}"
         )
-    trained = _trained_game(path, game, payload.get("game_options") or {})
+    trained = checkpoints.trained_game(path, game, payload.get("game_options") or {})
     head = Head(cfg.outputs, trained.max_payoff)
     net = TDNetwork(input_size(trained), cfg.hidden, head.n, cfg.activation)
     try:
@@ -117,31 +116,6 @@ def load_checkpoint(path: str | Path, game: Game) -> tuple[TDNetwork, Head, TDCo
             raise checkpoints.CheckpointError(f"{path}: its race network does not fit ({first})") from None
         net.race.encoder = trained
     return net, head, cfg, payload
-
-
-def _is_cube_game(game: Game) -> bool:
-    return game.cube is not None
-
-
-def _trained_game(path: str | Path, game: Game, options: dict[str, Any]) -> Game:
-    """The game the network was trained on, which encodes its inputs: `game` itself or a relative of it.
-
-    A cubeless network plays the cube games of the same scoring (its outputs stay cubeless; the cube
-    decisions are training/td/cube.py's), and a network trained with an observation option (backgammon's
-    hand features) plays the game without it: the trained game encodes the states of either.
-    """
-    if options == game.options:
-        return game
-    try:
-        trained = make_game(game.name, **options)
-    except (TypeError, ValueError) as e:
-        raise checkpoints.CheckpointError(f"{path}: bad game options {options} ({e})") from None
-    scoring_differs = trained.options.get("scoring") != game.options.get("scoring")
-    if _is_cube_game(trained) or (_is_cube_game(game) and scoring_differs):
-        raise checkpoints.CheckpointError(
-            f"{path} was trained for {trained!r}; it plays that game or its cube games, not {game!r}"
-        )
-    return trained
 
 
 def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults: str = "") -> Path:

@@ -95,7 +95,8 @@ def build_config(args: argparse.Namespace) -> Any:
     )
     if path is not None:
         layers.append(config.load_toml(path))
-        if args.game and args.config and not same_game(args.game, layers[-1].get("game", AlphaZeroConfig.game)):
+        configured = layers[-1].get("game", AlphaZeroConfig.game)
+        if args.game and args.config and GameSpec.parse(args.game).name != GameSpec.parse(configured).name:
             raise ValueError(f"{args.config} is a config for {layers[-1].get('game')!r}, not --game {args.game!r}")
     flags = config.flag_values(args)
     if args.game and not resuming and (GameSpec.parse(args.game).options or path is None):

@@ -14,7 +14,16 @@ from selfplay.arena.store import Store
 from selfplay.trainers.alphazero import make_evaluator
 from training.alphazero.config import AlphaZeroConfig, load_config, to_toml
 from training.alphazero.loop import train_run
-from training.alphazero.net import InferenceNet, NetConfig, NetEvaluator, encode, fold_batch_norm, make_net
+from training.alphazero.net import (
+    InferenceNet,
+    NetConfig,
+    NetEvaluator,
+    encode,
+    fold_batch_norm,
+    head_value,
+    level_targets,
+    make_net,
+)
 from training.alphazero.selfplay import augment, lambda_returns, play_games
 from training.checkpoints import CheckpointError
 
@@ -87,10 +96,14 @@ def with_batch_norm_statistics(net, seed):
     return net.eval()
 
 
-@pytest.mark.parametrize("name,pool", [("checkers", 0), ("checkers", 2), ("backgammon", 0)])
-def test_inference_net_is_the_network_with_batch_norm_folded(name, pool):
+@pytest.mark.parametrize(
+    "name,pool,head",
+    [("checkers", 0, "scalar"), ("checkers", 2, "scalar"), ("backgammon", 0, "scalar"), ("backgammon", 0, "levels"),
+     ("checkers", 0, "levels")],
+)  # fmt: skip
+def test_inference_net_is_the_network_with_batch_norm_folded(name, pool, head):
     game = games.make(name)
-    config = NetConfig(channels=16, blocks=2, value_hidden=8, global_pool=pool)
+    config = NetConfig(channels=16, blocks=2, value_hidden=8, global_pool=pool, value_head=head)
     net = with_batch_norm_statistics(make_net(game, config, seed=3), 4)
     obs, mask = encode(decision_states(game, 24, seed=5))
     with torch.inference_mode():
@@ -388,3 +401,41 @@ def test_train_run_asks_the_evaluate_callback_for_each_iteration(tmp_path):
     assert ev["vs_best"] == {"w": 1, "d": 0, "l": 1, "score": 0.5, "ppg": 0.0} and ev["random"]["w"] == 1
     assert ev["elo"] == 102.0 and ev["elo_ci95"] == 30.0
     assert not (out / "arena.sqlite").exists()  # the loop itself plays no arena game
+
+
+def test_level_targets_are_the_payoff_levels_and_their_equity_is_the_value():
+    # backgammon: m = 3 levels, P(payoff >= 1, 2, 3) then P(payoff <= -1, -2, -3)
+    outcome = torch.tensor([3.0, 2.0, 1.0, -1.0, -2.0, -3.0, 0.0])
+    expected = torch.tensor(
+        [[1, 1, 1, 0, 0, 0],  # a backgammon won
+         [1, 1, 0, 0, 0, 0],  # a gammon won
+         [1, 0, 0, 0, 0, 0],  # a single game won
+         [0, 0, 0, 1, 0, 0],
+         [0, 0, 0, 1, 1, 0],
+         [0, 0, 0, 1, 1, 1],  # a backgammon lost
+         [0, 0, 0, 0, 0, 0]], dtype=torch.float32,  # a draw (adjudicated): neither side's levels
+    )  # fmt: skip
+    assert torch.equal(level_targets(outcome, 3), expected)
+    certain = (2 * expected - 1) * 40  # logits of near-certain outputs
+    assert torch.allclose(head_value(certain, 3, 3.0), outcome / 3, atol=1e-6)
+    # a scalar head is the tanh of its one output
+    assert torch.allclose(head_value(torch.tensor([[0.5], [-2.0]]), 0, 3.0), torch.tanh(torch.tensor([0.5, -2.0])))
+
+
+def test_encode_with_the_trained_game_gives_its_observations():
+    """A network trained on backgammon with hand features plays plain backgammon: its game encodes the states."""
+    plain, hand = games.make("backgammon"), games.make("backgammon", features="hand")
+    rng = random.Random(7)
+    ours, theirs = plain.initial_state(), hand.initial_state()
+    plain_states, hand_states = [], []
+    while not ours.is_terminal() and len(plain_states) < 60:
+        if not ours.is_chance():
+            plain_states.append(ours)
+            hand_states.append(theirs)
+        action = sample_outcome(ours, rng) if ours.is_chance() else rng.choice(ours.legal_actions())
+        ours, theirs = ours.apply(action), theirs.apply(action)
+    assert {s.current_player for s in plain_states} == {0, 1}
+    obs, mask = encode(plain_states, hand)
+    ref_obs, ref_mask = encode(hand_states)
+    assert obs.shape == (len(plain_states), 223) and np.array_equal(obs, ref_obs) and np.array_equal(mask, ref_mask)
+    assert encode(plain_states)[0].shape[1] == 204

@@ -130,3 +130,33 @@ def test_export_writes_the_chosen_network_with_its_play_defaults(tmp_path, capsy
     first = out / "checkpoints" / "iter-0000.pt"
     assert main([*base, "--resume", "--export", str(pt), "--export-from", str(first)]) == 0  # nothing left to train
     assert checkpoints.load(pt)["step"] == 0 and checkpoints.load(pt)["extra"]["play_defaults"] == {}
+
+
+def test_a_backgammon_run_keeps_its_game_options_and_its_network_plays_the_plain_game(tmp_path, capsys):
+    out = tmp_path / "run"
+    sets = ["iterations=1", "net.channels=8", "net.blocks=1", "net.value_hidden=8", "net.value_head=levels",
+            "mcts.sims=2", "selfplay.games=2", "selfplay.workers=1", "selfplay.parallel_games=2",
+            "train.batch_size=16", "train.steps=2", "eval.games=0", "eval.best_games=0"]  # fmt: skip
+    base = ["train", "alphazero", "--out", str(out), "--no-progress", *[a for s in sets for a in ("--set", s)]]
+    assert main([*base, "--game", "backgammon,features=hand"]) == 0
+    assert 'game = "backgammon,features=hand"' in (out / "config.toml").read_text()
+    ckpt = checkpoints.load(out / "latest.pt")
+    assert ckpt["game"] == "backgammon" and ckpt["game_options"] == {"scoring": "gammons", "features": "hand"}
+    # each sample keeps its game's final payoff to the mover (what the levels head learns): whole points
+    data = replay.load_window(out / "buffer", 10_000, (223,), games.make("backgammon").num_actions, 1).data()
+    assert len(data) and set(np.unique(np.abs(data.outcome))) <= {1.0, 2.0, 3.0}
+    # a bare --game keeps the run's options; other options are refused in one line
+    assert main([*base, "--game", "backgammon", "--resume", "--set", "iterations=2"]) == 0
+    assert checkpoints.load(out / "latest.pt")["step"] == 2
+    capsys.readouterr()
+    assert main([*base, "--game", "backgammon,features=extended", "--resume", "--set", "iterations=3"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        "is for 'backgammon,features=hand', not --game 'backgammon,features=extended'" in err and err.count("\n") == 1
+    )
+    # the network plays plain backgammon (its inputs encoded by the game it was trained on)
+    plain = games.make("backgammon")
+    agent = make_agent(f"az:{out / 'best.pt'},sims=2", plain, seed=0)
+    assert agent.evaluator.net.observation_shape == (223,)
+    result = play_match(plain, agent, RandomAgent(1), n_games=2, seed=3)
+    assert result.n_games == 2 and all(r.payoffs[0] != 0 for r in result.records)

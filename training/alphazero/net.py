@@ -163,14 +163,12 @@ def encode(states: Sequence[State], encoder: Game | None = None) -> tuple[np.nda
     an observation option, backgammon's hand features, playing the game without it); it encodes the states.
     """
     game = states[0].game
-    if encoder is None or encoder is game:
-        obs = np.stack([s.observation(s.current_player) for s in states])  # [N, *shape]
-    else:
-        movers = np.array([s.current_player for s in states])
-        obs = np.empty((len(states), *encoder.observation_shape), dtype=np.float32)
-        for player in np.unique(movers):
-            rows = np.flatnonzero(movers == player)
-            obs[rows] = encoder.observations([states[i] for i in rows], int(player))
+    encoder = encoder or game
+    movers = np.array([s.current_player for s in states])
+    obs = np.empty((len(states), *encoder.observation_shape), dtype=np.float32)  # [N, *shape]
+    for player in np.unique(movers):  # one batched call per mover (hand features are computed in one numpy pass)
+        rows = np.flatnonzero(movers == player)
+        obs[rows] = encoder.observations([states[i] for i in rows], int(player))
     mask = np.zeros((len(states), game.num_actions), dtype=bool)  # [N, A]
     for i, s in enumerate(states):
         mask[i, s.legal_actions()] = True

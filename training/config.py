@@ -225,3 +225,15 @@ def coerce_value(name: str, default: Any, value: Any) -> Any:
     if not ok:
         raise ValueError(f"config key {name!r} must be a {type(default).__name__}, got {value!r}")
     return value
+
+
+def check_cubeless_game(spec: str, learner: str) -> None:
+    """ValueError (one line) unless `spec` is a game spec of a game without the doubling cube (the learner has no cube model)."""
+    from games.spec import GameSpec  # the games layer, only when a config is checked
+
+    try:
+        game = GameSpec.parse(spec).make()
+    except ValueError as e:
+        raise ValueError(f"game: {e}") from None
+    if game.cube is not None:
+        raise ValueError(f"game {spec!r}: {learner} learns cubeless games (the network has no cube model)")

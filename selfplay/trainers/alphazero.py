@@ -19,6 +19,7 @@ from typing import Any
 from games.spec import GameSpec
 from selfplay.arena.evaluate import ArenaEvaluator
 from selfplay.commands.gamearg import add_game_argument, spec_text_game_type
+from selfplay.trainers import searchers
 from training import checkpoints, config
 from training.alphazero.agent import agent_spec, export_network, parse_play_defaults
 from training.alphazero.config import AlphaZeroConfig, check_resumable
@@ -36,12 +37,6 @@ def default_config(game: str) -> Path | None:
         if path.is_file():
             return path
     return None
-
-
-def same_game(flag: str, configured: str) -> bool:
-    """Whether `--game FLAG` names the configured game: the same game, and the same options where FLAG gives any."""
-    given, have = GameSpec.parse(flag), GameSpec.parse(configured)
-    return given.name == have.name and (not given.options or given == have)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -86,28 +81,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def build_config(args: argparse.Namespace) -> Any:
     """The run's AlphaZeroConfig, resolved in the order of config.PRECEDENCE; checked."""
-
-    saved = Path(args.out) / "config.toml"
-    resuming = args.resume and saved.is_file()
-    layers = [config.load_toml(saved)] if resuming else []
-    path = args.config or (
-        None if resuming else default_config(GameSpec.parse(args.game).name if args.game else "tictactoe")
-    )
-    if path is not None:
-        layers.append(config.load_toml(path))
-        configured = layers[-1].get("game", AlphaZeroConfig.game)
-        if args.game and args.config and GameSpec.parse(args.game).name != GameSpec.parse(configured).name:
-            raise ValueError(f"{args.config} is a config for {layers[-1].get('game')!r}, not --game {args.game!r}")
-    flags = config.flag_values(args)
-    if args.game and not resuming and (GameSpec.parse(args.game).options or path is None):
-        flags["game"] = args.game  # a bare name keeps the config's game options (features=hand)
-    if args.device:
-        flags["device"] = args.device
-    cfg = AlphaZeroConfig.from_dict(config.resolve(AlphaZeroConfig, layers, flags, args.set))
-    if args.game and not same_game(args.game, cfg.game):
-        raise ValueError(f"the run in {args.out} is for {cfg.game!r}, not --game {args.game!r}")
-    cfg.check()
-    return cfg
+    return searchers.build_config(args, AlphaZeroConfig, default_config, {"device": args.device} if args.device else {})
 
 
 def make_evaluator(cfg: Any, out: str | Path, progress: bool = True) -> Any:

@@ -18,7 +18,8 @@ from typing import Any
 
 from games.spec import GameSpec
 from selfplay.arena.evaluate import ArenaEvaluator
-from selfplay.commands.gamearg import add_game_argument, name_only_game_type
+from selfplay.commands.gamearg import add_game_argument, spec_text_game_type
+from selfplay.trainers import searchers
 from training import checkpoints, config
 from training.muzero.agent import agent_spec
 from training.muzero.config import MuZeroConfig, check_resumable
@@ -45,7 +46,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Self-play -> train (K-step unroll) -> evaluate iterations into --out; resumable with --resume.",
         epilog=f"Config precedence: {config.PRECEDENCE} (section fields: --set section.field=value).",
     )
-    add_game_argument(p, type=name_only_game_type("muzero"), what="game (default: the config's, else tictactoe)")
+    add_game_argument(
+        p,
+        type=spec_text_game_type,
+        what="game (default: the config's, else tictactoe; a bare name keeps the config's options)",
+    )
     p.add_argument("--out", required=True, help="run folder, e.g. runs/mz-ttt")
     p.add_argument("--config", default=None, help="TOML config (default configs/muzero-GAME.toml)")
     config.add_flags(p, MuZeroConfig, skip=("game",))
@@ -57,22 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def build_config(args: argparse.Namespace) -> MuZeroConfig:
     """The run's MuZeroConfig, resolved in the order of config.PRECEDENCE; checked."""
-    saved = Path(args.out) / "config.toml"
-    resuming = args.resume and saved.is_file()
-    layers = [config.load_toml(saved)] if resuming else []
-    path = args.config or (None if resuming else default_config(args.game or "tictactoe"))
-    if path is not None:
-        layers.append(config.load_toml(path))
-        if args.game and args.config and layers[-1].get("game", MuZeroConfig.game) != args.game:
-            raise ValueError(f"{args.config} is a config for {layers[-1].get('game')!r}, not --game {args.game!r}")
-    flags = config.flag_values(args)
-    if args.game and not resuming:
-        flags["game"] = args.game
-    cfg = MuZeroConfig.from_dict(config.resolve(MuZeroConfig, layers, flags, args.set))
-    if args.game and cfg.game != args.game:
-        raise ValueError(f"the run in {args.out} is for {cfg.game!r}, not --game {args.game!r}")
-    cfg.check()
-    return cfg
+    return searchers.build_config(args, MuZeroConfig, default_config)
 
 
 def make_evaluator(cfg: MuZeroConfig, out: str | Path, progress: bool = True) -> Any:
@@ -91,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     RunFolder(args.out).check(args.resume)  # before anything is written
     cfg = build_config(args)
     if args.resume:
-        latest = checkpoints.load(Path(args.out) / "latest.pt", kind=KIND, game=cfg.game)
+        latest = checkpoints.load(Path(args.out) / "latest.pt", kind=KIND, game=GameSpec.parse(cfg.game).name)
         check_resumable(MuZeroConfig.from_dict(latest["config"]), cfg)  # a config clash is said first
         check_more_to_do(args.out, int(latest["step"]), cfg.iterations, "--iterations", "iterations")
     t0 = time.perf_counter()

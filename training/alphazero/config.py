@@ -11,7 +11,6 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from games.spec import GameSpec
 from training import config as shared
 
 VALUE_HEADS = ("scalar", "levels")
@@ -199,12 +198,8 @@ class AlphaZeroConfig:
 
     def check(self) -> None:
         """ValueError naming the first field out of range."""
-        try:
-            game = GameSpec.parse(self.game).make()
-        except ValueError as e:
-            raise ValueError(f"game: {e}") from None
+        shared.check_cubeless_game(self.game, "AlphaZero")
         checks = [
-            (game.cube is None, f"game {self.game!r}: AlphaZero learns cubeless games (the network has no cube model)"),
             (self.iterations >= 1, "iterations must be >= 1"),
             (self.device in ("cpu", "cuda", "mps"), "device must be cpu, cuda or mps"),
             (self.threads >= 0, "threads must be >= 0"),

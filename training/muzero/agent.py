@@ -29,10 +29,13 @@ def agent_spec(path: Path, sims: int) -> str:
 
 
 def load_model(path: str | Path, game: Game) -> tuple[MuZeroNet, dict[str, Any]]:
-    """(network in eval mode, checkpoint) from a muzero checkpoint for `game`."""
+    """(network in eval mode, checkpoint) from a muzero checkpoint for `game`; `net.trained_game` is the game it was
+    trained on (its `game_options`), which encodes its observations (checkpoints.trained_game)."""
     ckpt = checkpoints.load(path, kind=KIND, game=game.name)
-    net = make_net(game, NetConfig(**ckpt["config"]["net"]))
+    trained = checkpoints.trained_game(path, game, ckpt.get("game_options") or game.options)
+    net = make_net(trained, NetConfig(**ckpt["config"]["net"]))
     checkpoints.load_weights(net, ckpt["model"], path)
+    net.trained_game = trained
     return net.eval(), ckpt
 
 
@@ -44,9 +47,14 @@ class MuZeroAgent(Agent):
 
     def __init__(self, game: Game, net: MuZeroNet, params: SearchParams, path: str | Path | None = None):
         self.game = game
+        self.encoder = getattr(net, "trained_game", game)  # encodes the observations the network was trained on
         self.model = NumpyModel(net)
         self.params = params
         self.checkpoint_path = Path(path) if path is not None else None
+
+    def observe(self, state: State) -> np.ndarray:
+        """The mover's observation of `state` as the network was trained to see it, flattened: [O] float32."""
+        return self.encoder.observations([state], state.current_player)[0].reshape(-1)
 
     @classmethod
     def unsupported(cls, game: Game) -> str | None:
@@ -67,11 +75,11 @@ class MuZeroAgent(Agent):
         return cls(game, net, params, arg)
 
     def _search(self, state: State) -> SearchResult:
-        obs = state.observation(state.current_player).reshape(-1)
+        obs = self.observe(state)
         return run_search(self.model, obs, legal_mask(state, self.game.num_actions), self.params)
 
     def _prior(self, state: State) -> np.ndarray:
-        _, policy, _ = self.model.initial(state.observation(state.current_player).reshape(-1))
+        _, policy, _ = self.model.initial(self.observe(state))
         return np.where(legal_mask(state, self.game.num_actions), policy, -1.0)  # [A], -1 off the legal actions
 
     def act(self, state: State) -> int:
@@ -91,7 +99,7 @@ class MuZeroAgent(Agent):
     def evaluate(self, state: State) -> Evaluation:
         """The mover's value in payoff units and the top moves by visits (by prior for sims=0)."""
         if self.params.sims == 0:
-            _, _, value = self.model.initial(state.observation(state.current_player).reshape(-1))
+            _, _, value = self.model.initial(self.observe(state))
             p = self._prior(state)
             top = tuple(sorted(((a, float(p[a])) for a in state.legal_actions()), key=lambda t: (-t[1], t[0]))[:5])
             return Evaluation(value * self.game.max_payoff, top, unit="prior")

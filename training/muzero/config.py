@@ -124,6 +124,7 @@ class MuZeroConfig:
 
     def check(self) -> None:
         """ValueError naming the first field out of range."""
+        shared.check_cubeless_game(self.game, "Stochastic MuZero")
         n, m, s, t, e = self.net, self.mcts, self.selfplay, self.train, self.eval
         checks = [
             (self.iterations >= 1, "iterations must be >= 1"),

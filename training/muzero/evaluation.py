@@ -38,8 +38,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("checkpoint", help="a muzero checkpoint (best.pt, checkpoints/iter-NNNN.pt)")
     p.add_argument("--sims", type=int, default=None, help="simulations of the searching agent (default: the run's)")
     args = p.parse_args(argv)
-    ckpt_game = checkpoints.load(args.checkpoint, kind="muzero")["game"]
-    game = games.make(ckpt_game)
+    saved = checkpoints.load(args.checkpoint, kind="muzero")
+    game = games.make(saved["game"], **(saved.get("game_options") or {}))
     net, ckpt = load_model(args.checkpoint, game)
     frac, n = optimal_fraction(game, lambda states: prior_actions(net, states))
     print(f"{args.checkpoint}: prior argmax minimax-optimal in {100 * frac:.2f} % of {n} positions")

@@ -30,6 +30,7 @@ from tqdm import tqdm
 
 import games
 from games.base import derive_seed
+from games.spec import GameSpec
 from training import checkpoints
 from training.deeprl import fresh_optimizer_state, optimal_fraction
 from training.evaluation import EvalRequest, Evaluator, Opponent
@@ -51,9 +52,11 @@ def save_net(
     path: Path, cfg: MuZeroConfig, model: dict[str, torch.Tensor], step: int, extra: dict | None = None
 ) -> None:
     """A muzero checkpoint (atomic)."""
+    spec = GameSpec.parse(cfg.game)  # the game's name, and its options (observation features) beside it
     checkpoints.save(
-        path, kind=KIND, game=cfg.game, model=model, config=cfg.to_dict(), step=step, encoding=ENCODING, extra=extra
-    )
+        path, kind=KIND, game=spec.name, game_options=spec.make().options, model=model, config=cfg.to_dict(),
+        step=step, encoding=ENCODING, extra=extra,
+    )  # fmt: skip
 
 
 def scale_gradient(x: torch.Tensor, scale: float) -> torch.Tensor:
@@ -118,7 +121,7 @@ def train_run(
     run = RunFolder(out, width=4)
     run.check(resume)
     out = run.path
-    game = games.make(cfg.game)
+    game = GameSpec.parse(cfg.game).make()
     buffer_dir = out / "buffer"
     if cfg.threads:
         torch_threads(cfg.threads)
@@ -127,7 +130,7 @@ def train_run(
     net = make_net(game, cfg.net, seed=derive_seed(cfg.seed, "init"))
     optimizer = torch.optim.AdamW(net.parameters(), lr=cfg.train.lr, weight_decay=cfg.train.weight_decay)
     if resume:
-        ckpt = checkpoints.load(run.latest, kind=KIND, game=cfg.game)
+        ckpt = checkpoints.load(run.latest, kind=KIND, game=game.name)
         check_resumable(MuZeroConfig.from_dict(ckpt["config"]), cfg)
         checkpoints.load_weights(net, ckpt["model"], run.latest)
         optimizer.load_state_dict(ckpt["extra"]["optimizer"])

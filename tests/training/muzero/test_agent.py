@@ -51,3 +51,20 @@ def test_the_agent_plays_legal_moves_with_and_without_search(checkpoint):
         state = state.apply(searching.act(state))
     policy = bare.policy(GAME.initial_state())
     assert set(policy) == set(range(9))
+
+
+def test_a_network_trained_with_hand_features_plays_plain_backgammon(tmp_path):
+    """The checkpoint records the run's game options; the agent encodes plain backgammon's states with them."""
+    path = tmp_path / "bg.pt"
+    cfg = MuZeroConfig().with_overrides(
+        ['game="backgammon,features=hand"', "net.hidden=8", "net.latent=8", "net.codebook_size=2", "eval.sims=4"]
+    )
+    trained = games.make("backgammon", features="hand")
+    save_net(path, cfg, make_net(trained, cfg.net).state_dict(), 0)
+    plain = games.make("backgammon")
+    agent = make_agent(f"muzero:{path},sims=4", plain, seed=0)
+    roll = plain.initial_state().chance_outcomes()[3][0]  # an opening roll
+    state, same = plain.initial_state().apply(roll), trained.initial_state().apply(roll)
+    assert agent.observe(state).shape == (223,)
+    assert (agent.observe(state) == same.observation(same.current_player)).all()  # what the network was trained on
+    assert agent.act(state) in state.legal_actions()

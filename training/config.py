@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from games.agent import Number
+from games.spec import GameSpec
 
 PRECEDENCE = "defaults < saved config (--resume) < --config FILE < --field flags < --set KEY=VALUE"
 
@@ -229,8 +230,6 @@ def coerce_value(name: str, default: Any, value: Any) -> Any:
 
 def check_cubeless_game(spec: str, learner: str) -> None:
     """ValueError (one line) unless `spec` is a game spec of a game without the doubling cube (the learner has no cube model)."""
-    from games.spec import GameSpec  # the games layer, only when a config is checked
-
     try:
         game = GameSpec.parse(spec).make()
     except ValueError as e:

@@ -123,7 +123,12 @@ def test_the_game_argument_is_parsed_once_into_a_game_spec():
     assert name_only_game_type("td")("tictactoe") == "tictactoe"  # the name, as the learner's config records it
 
 
-def test_learners_whose_config_names_the_game_alone_refuse_options(capsys):
+def test_learners_whose_config_names_the_game_alone_refuse_options(capsys, tmp_path):
     with pytest.raises(SystemExit):
-        main(["train", "alphazero", "--game", "backgammon,match=7", "--out", "x"])
-    assert "train alphazero takes a game name only" in capsys.readouterr().err
+        main(["train", "dqn", "--game", "backgammon,features=hand", "--out", str(tmp_path / "x")])
+    assert "train dqn takes a game name only" in capsys.readouterr().err
+    # the search learners record the game as a spec: options are taken, a cube game refused in one line
+    assert main(["train", "alphazero", "--game", "backgammon,match=7", "--out", str(tmp_path / "y")]) == 2
+    err = capsys.readouterr().err
+    assert "game 'backgammon,match=7': AlphaZero learns cubeless games" in err and err.count("\n") == 1
+    assert not (tmp_path / "y").exists()

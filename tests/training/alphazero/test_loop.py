@@ -145,10 +145,10 @@ def test_a_backgammon_run_keeps_its_game_options_and_its_network_plays_the_plain
     # each sample keeps its game's final payoff to the mover (what the levels head learns): whole points
     data = replay.load_window(out / "buffer", 10_000, (223,), games.make("backgammon").num_actions, 1).data()
     assert len(data) and set(np.unique(np.abs(data.outcome))) <= {1.0, 2.0, 3.0}
-    # a bare --game keeps the run's options; other options are refused in one line
-    assert main([*base, "--game", "backgammon", "--resume", "--set", "iterations=2"]) == 0
-    assert checkpoints.load(out / "latest.pt")["step"] == 2
+    # a bare --game keeps the run's options (the resume gets as far as its iteration count); others are refused
     capsys.readouterr()
+    assert main([*base, "--game", "backgammon", "--resume"]) == 2
+    assert "nothing to train: the run in" in capsys.readouterr().err
     assert main([*base, "--game", "backgammon,features=extended", "--resume", "--set", "iterations=3"]) == 2
     err = capsys.readouterr().err
     assert (

@@ -13,6 +13,7 @@ one-line `CheckpointError` naming the file and what was expected.
 from __future__ import annotations
 
 import subprocess
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +21,7 @@ import torch
 
 from games import Game
 from games import make as make_game
+from games.spec import GameSpec
 from training.run import atomic_target
 
 FORMAT = "selfplay-checkpoint"
@@ -125,3 +127,10 @@ def trained_game(path: str | Path, game: Game, options: dict[str, Any]) -> Game:
     if trained.cube is not None or (game.cube is not None and scoring_differs):
         raise CheckpointError(f"{path} was trained for {trained!r}; it plays that game or its cube games, not {game!r}")
     return trained
+
+
+@lru_cache(maxsize=64)  # a run saves a checkpoint or three per iteration, always of the same game
+def game_fields(spec: str) -> dict[str, Any]:
+    """{"game": name, "game_options": resolved options} of a game spec ("backgammon,features=hand"), for `save`."""
+    game = GameSpec.parse(spec).make()
+    return {"game": game.name, "game_options": dict(game.options)}

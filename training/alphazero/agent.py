@@ -40,13 +40,13 @@ def agent_spec(path: Path, sims: int) -> str:
 
 
 def load_network(path: str | Path, game: Game) -> tuple[Any, dict[str, Any]]:
-    """(network in eval mode, checkpoint) from an alphazero checkpoint for `game`; `net.encoder` is the game
+    """(network in eval mode, checkpoint) from an alphazero checkpoint for `game`; `net.trained_game` is the game
     it was trained on (its `game_options`), which encodes its inputs (checkpoints.trained_game)."""
     ckpt = checkpoints.load(path, kind=KIND, game=game.name)
     trained = checkpoints.trained_game(path, game, ckpt.get("game_options") or game.options)
     net = make_net(trained, NetConfig(**ckpt["config"]["net"]))
     checkpoints.load_weights(net, ckpt["model"], path)
-    net.encoder = trained
+    net.trained_game = trained
     return net.eval(), ckpt
 
 
@@ -85,8 +85,8 @@ def export_network(src: str | Path, dest: str | Path, game: Game, play_defaults:
     defaults = parse_play_defaults(play_defaults)
     _, ckpt = load_network(src, game)  # checks kind, game and that the weights fit the config
     return checkpoints.save(
-        dest, kind=KIND, game=game.name, game_options=ckpt.get("game_options") or {}, model=ckpt["model"], config=ckpt["config"], step=int(ckpt["step"]),
-        encoding=int(ckpt.get("encoding", 1)), extra={"play_defaults": defaults, "source": portable_source(src)},
+        dest, kind=KIND, game=game.name, game_options=ckpt.get("game_options") or {}, model=ckpt["model"],
+        config=ckpt["config"], step=int(ckpt["step"]), encoding=int(ckpt.get("encoding", 1)), extra={"play_defaults": defaults, "source": portable_source(src)},
     )  # fmt: skip
 
 
@@ -105,7 +105,7 @@ class AZAgent(Agent):
         self.sims = sims
         self.reuse = reuse
         self.rng = random.Random(seed)
-        self.evaluator = NetEvaluator(net, "cpu", cache_size=100_000, encoder=getattr(net, "encoder", None))
+        self.evaluator = NetEvaluator(net, "cpu", cache_size=100_000, encoder=getattr(net, "trained_game", None))
         root = {"root_selection": "gumbel", "gumbel_k": gumbel_k, "gumbel_noise": False} if gumbel else {}
         self.config = (
             MCTSConfig(num_simulations=max(sims, 1), selection="puct", c_puct=c_puct, **root, **(fpu or {}))

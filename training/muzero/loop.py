@@ -52,10 +52,9 @@ def save_net(
     path: Path, cfg: MuZeroConfig, model: dict[str, torch.Tensor], step: int, extra: dict | None = None
 ) -> None:
     """A muzero checkpoint (atomic)."""
-    spec = GameSpec.parse(cfg.game)  # the game's name, and its options (observation features) beside it
     checkpoints.save(
-        path, kind=KIND, game=spec.name, game_options=spec.make().options, model=model, config=cfg.to_dict(),
-        step=step, encoding=ENCODING, extra=extra,
+        path, kind=KIND, **checkpoints.game_fields(cfg.game), model=model, config=cfg.to_dict(), step=step,
+        encoding=ENCODING, extra=extra,
     )  # fmt: skip
 
 
